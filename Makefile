@@ -1,0 +1,18 @@
+# Quick start:  make run   (set up, then run the main job)
+#               make test  (run the test suite)
+VENV ?= .venv
+export MUJOCO_GL ?= osmesa
+export PYOPENGL_PLATFORM ?= osmesa
+
+.PHONY: setup run test bench
+setup:
+	@VENV=$(VENV) scripts/setup.sh
+
+run: setup
+	$(VENV)/bin/lang2ltl run
+
+test: setup
+	$(VENV)/bin/python -m pytest -q
+
+bench: setup
+	$(VENV)/bin/python bench/run_all.py

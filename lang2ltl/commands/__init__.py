@@ -1,0 +1,1 @@
+"""One module per ``lang2ltl`` subcommand (see ``lang2ltl.cli``)."""

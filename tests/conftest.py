@@ -1,0 +1,5 @@
+"""Shared test set-up: headless rendering before anything imports MuJoCo."""
+import os
+
+os.environ.setdefault("MUJOCO_GL", "osmesa")
+os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
