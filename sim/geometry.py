@@ -1,0 +1,205 @@
+"""Geometric validation of worlds: reach, resting contact and overlaps, before anything moves.
+
+A world that passes :mod:`lang2ltl.world`'s schema checks can still be
+impossible for the robot: a cube out of reach, two cubes in one place, a cube
+floating above its support. :func:`validate_geometry` finds these and raises a
+named :class:`GeometryError` (a :class:`lang2ltl.errors.BadInput`, exit code 2)
+whose one-line message names the object and the numbers.
+
+Reachable region (CONTRACTS frame, meters; documented in ``sim/README.md``).
+Each arm reaches an axis-aligned box on its own side plus a strip across the
+centre line, for top-down grasps with a 10 cm approach above:
+
+==========  ======================  ======================  ==============
+arm         x                       y                       z (cube centre)
+==========  ======================  ======================  ==============
+left        -0.25 .. 0.10           -0.04 .. 0.55           0.0 .. 0.22
+right       -0.25 .. 0.10           -0.55 .. 0.04           0.0 .. 0.22
+==========  ======================  ======================  ==============
+
+A cube must lie in the region of at least one arm; a bin's whole inner floor
+must lie in the region of at least one arm. The same boxes are what
+:mod:`sim.layout` samples from, and :mod:`sim.skills` reports ``unreachable``
+for an arm asked to go outside its box.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from lang2ltl.errors import BadInput
+from lang2ltl.world import ARMS, BIN_SIZE, BIN_WALL_HEIGHT, TABLE, World, WorldObject
+
+#: Table-top half extents (x, y) in the CONTRACTS frame [m]; must match ``sim.scene.TABLE_FULL_SIZE``.
+TABLE_HALF = (0.40, 0.65)
+#: A resting cube's centre may be this far from where its support puts it, in z [m].
+REST_TOLERANCE = 0.006
+#: Two cubes closer than this fraction of their mean size, centre to centre, overlap.
+OVERLAP_FRACTION = 0.98
+#: Thickness of a bin floor [m]; must match ``sim.scene.BIN_FLOOR_THICKNESS``.
+BIN_FLOOR = 0.01
+#: Highest cube centre the arms are asked to reach [m].
+MAX_REACH_Z = 0.22
+
+
+@dataclass(frozen=True)
+class Box:
+    """An axis-aligned box in the CONTRACTS frame [m]."""
+
+    x: tuple[float, float]
+    y: tuple[float, float]
+    z: tuple[float, float] = (0.0, MAX_REACH_Z)
+
+    def contains(self, p: tuple[float, float, float] | list[float], margin: float = 0.0) -> bool:
+        return (self.x[0] - margin <= p[0] <= self.x[1] + margin
+                and self.y[0] - margin <= p[1] <= self.y[1] + margin
+                and self.z[0] - margin <= p[2] <= self.z[1] + margin)
+
+
+#: The documented reachable region of each arm (cube centres for top-down grasps).
+REACH: dict[str, Box] = {
+    "left": Box(x=(-0.25, 0.10), y=(-0.04, 0.55)),
+    "right": Box(x=(-0.25, 0.10), y=(-0.55, 0.04)),
+}
+
+
+class GeometryError(BadInput):
+    """A world the robot cannot physically start from (exit code 2)."""
+
+
+class OutOfReach(GeometryError):
+    """A cube or bin outside every arm's reachable region."""
+
+
+class OffTable(GeometryError):
+    """An object outside the table top."""
+
+
+class Overlap(GeometryError):
+    """Two objects that occupy the same space."""
+
+
+class NotResting(GeometryError):
+    """A cube whose height does not match its support (floating or sunk)."""
+
+
+def arms_reaching(p: tuple[float, float, float] | list[float], margin: float = 0.0) -> list[str]:
+    """The arms whose reachable region holds the point ``p`` (CONTRACTS frame [m])."""
+    return [arm for arm in ARMS if REACH[arm].contains(p, margin)]
+
+
+def can_reach(arm: str, p: tuple[float, float, float] | list[float], margin: float = 0.0) -> bool:
+    """True when ``arm``'s reachable region holds ``p``."""
+    return REACH[arm].contains(p, margin)
+
+
+def bin_reachable_by(b: WorldObject) -> list[str]:
+    """Arms that reach the whole inner floor of bin ``b`` (at the height of a cube in it)."""
+    half = b.size / 2 - BIN_FLOOR - 0.02
+    z = b.position[2] + BIN_FLOOR + 0.02
+    out = []
+    for arm in ARMS:
+        corners = [(b.position[0] + sx * half, b.position[1] + sy * half, z) for sx in (-1, 1) for sy in (-1, 1)]
+        if all(REACH[arm].contains(c) for c in corners):
+            out.append(arm)
+    return out
+
+
+def resting_z(world: World, cube: WorldObject) -> float | None:
+    """Where the centre of ``cube`` must be in z to rest on its support [m]; None if held or arriving."""
+    if cube.held_by:
+        return None
+    if cube.arrives_at_ms is not None or cube.on == TABLE:
+        return cube.size / 2
+    support = world.get(cube.on)
+    if support.is_bin:
+        return support.position[2] + BIN_FLOOR + cube.size / 2
+    return support.position[2] + support.size / 2 + cube.size / 2
+
+
+def _inside_footprint(p: tuple[float, float, float], b: WorldObject, shrink: float = 0.0) -> bool:
+    half = b.size / 2 - shrink
+    return abs(p[0] - b.position[0]) < half and abs(p[1] - b.position[1]) < half
+
+
+def validate_geometry(world: World, source: str = "<world>") -> None:
+    """Raise a :class:`GeometryError` naming the first geometric problem of ``world``.
+
+    Checks, in order: objects on the table top; bins at table height, apart, and
+    reachable; every cube resting on its support (table, cube or bin) within
+    :data:`REST_TOLERANCE`, centred over a supporting cube, inside its bin; no two
+    cubes (present ones, and arriving ones at their arrival spots) overlapping;
+    no table cube inside a bin's footprint; every cube within some arm's reach.
+    Held cubes (``held_by``) are in a gripper and skip position checks.
+    """
+    where = lambda o: f"{source}: '{o.id}'"  # noqa: E731
+    for o in world.objects:
+        if o.held_by:
+            continue
+        half = (o.size / 2) if o.is_cube else (o.size / 2)
+        if abs(o.position[0]) + half > TABLE_HALF[0] + 1e-9 or abs(o.position[1]) + half > TABLE_HALF[1] + 1e-9:
+            raise OffTable(f"{where(o)} at ({o.position[0]:.3f}, {o.position[1]:.3f}) is off the table "
+                           f"(table top spans x +-{TABLE_HALF[0]:.2f} m, y +-{TABLE_HALF[1]:.2f} m)")
+    bins = world.bins
+    for b in bins:
+        if abs(b.position[2]) > REST_TOLERANCE:
+            raise NotResting(f"{where(b)}: a bin stands on the table, so its floor centre has z = 0, "
+                             f"not {b.position[2]:.3f} m")
+        if not bin_reachable_by(b):
+            raise OutOfReach(f"{where(b)}: bin at ({b.position[0]:.3f}, {b.position[1]:.3f}) is out of reach of "
+                             f"both arms; {_region_text()}")
+    for i, a in enumerate(bins):
+        for b in bins[i + 1:]:
+            if abs(a.position[0] - b.position[0]) < (a.size + b.size) / 2 and \
+                    abs(a.position[1] - b.position[1]) < (a.size + b.size) / 2:
+                raise Overlap(f"{source}: bins '{a.id}' and '{b.id}' overlap")
+    for c in world.cubes:
+        if c.held_by:
+            continue
+        z = resting_z(world, c)
+        assert z is not None
+        if abs(c.position[2] - z) > REST_TOLERANCE:
+            support = "the table" if c.on == TABLE or c.arrives_at_ms is not None else f"'{c.on}'"
+            verb = "floats above" if c.position[2] > z else "sinks into"
+            raise NotResting(f"{where(c)}: centre at z={c.position[2]:.3f} m {verb} {support}; "
+                             f"resting there puts it at z={z:.3f} m")
+        if c.on != TABLE and c.arrives_at_ms is None:
+            support = world.get(c.on)
+            if support.is_cube:
+                off = math.hypot(c.position[0] - support.position[0], c.position[1] - support.position[1])
+                if off > support.size / 2:
+                    raise NotResting(f"{where(c)}: centre is {off * 100:.1f} cm off the centre of '{support.id}', "
+                                     f"so it cannot rest on it")
+            elif not _inside_footprint(c.position, support, shrink=BIN_FLOOR + c.size / 2 - 1e-9):
+                raise NotResting(f"{where(c)}: said to be in bin '{support.id}' but lies outside its walls")
+        elif c.arrives_at_ms is None or c.on == TABLE:
+            for b in bins:
+                if _inside_footprint(c.position, b, shrink=-c.size / 2):
+                    raise Overlap(f"{where(c)}: a table cube at ({c.position[0]:.3f}, {c.position[1]:.3f}) "
+                                  f"overlaps bin '{b.id}'")
+        if not arms_reaching(c.position):
+            raise OutOfReach(f"{where(c)} at ({c.position[0]:.3f}, {c.position[1]:.3f}, {c.position[2]:.3f}) "
+                             f"is out of reach of both arms; {_region_text()}")
+    placed = [c for c in world.cubes if not c.held_by]
+    for i, a in enumerate(placed):
+        for b in placed[i + 1:]:
+            d = math.dist(a.position, b.position)
+            if d < OVERLAP_FRACTION * (a.size + b.size) / 2:
+                when = ""
+                if a.arrives_at_ms is not None or b.arrives_at_ms is not None:
+                    when = " (arrival spots count from the start)"
+                raise Overlap(f"{source}: cubes '{a.id}' and '{b.id}' overlap: centres {d * 100:.1f} cm apart, "
+                              f"less than a cube{when}")
+
+
+def _region_text() -> str:
+    parts = []
+    for arm in ARMS:
+        r = REACH[arm]
+        parts.append(f"{arm} arm x {r.x[0]:+.2f}..{r.x[1]:+.2f}, y {r.y[0]:+.2f}..{r.y[1]:+.2f}")
+    return "reachable: " + "; ".join(parts) + " (meters, table-centre frame)"
+
+
+__all__ = ["REACH", "Box", "GeometryError", "OutOfReach", "OffTable", "Overlap", "NotResting",
+           "arms_reaching", "can_reach", "bin_reachable_by", "resting_z", "validate_geometry",
+           "BIN_SIZE", "BIN_WALL_HEIGHT"]
