@@ -54,7 +54,9 @@ JOINT_ACCEL = 3.0
 #: OMPL planners that can be selected by name.
 PLANNERS = ("RRTConnect", "RRT", "KPIECE1", "BKPIECE1", "LBKPIECE1", "PRM", "RRTstar", "BITstar", "AORRTC")
 #: Joint-space resolution of motion validity checks [rad].
-MOTION_RESOLUTION = 0.02
+MOTION_RESOLUTION = 0.03
+#: Longest tree extension of RRT-family planners [rad].
+PLANNER_RANGE = 1.0
 
 
 @dataclass(frozen=True)
@@ -78,30 +80,45 @@ class Contact:
 class CollisionChecker:
     """MuJoCo state validity for one arm at a time, on a scratch copy of the model.
 
+    The copy's collision filter is rewritten per :meth:`configure`: the moving
+    geoms (the arm, its fingers, a held cube) get ``contype=1, conaffinity=2``
+    and everything else ``contype=2, conaffinity=1``, so MuJoCo only generates
+    moving-vs-static pairs -- no cube-on-table or torso-vs-shoulder contacts to
+    wade through, and no self-collisions between the links of the moving arm
+    (MuJoCo's own model disables those too). The fingers, which the physics model
+    lets collide only with the table and cubes, are also checked against the
+    other arm here.
+
     Args:
-        model: the scene's model (copied; the copy gets margins on moving geoms).
+        model: the scene's model (copied).
         index: ids of arms, cubes and bins in that model.
     """
 
     def __init__(self, model: mujoco.MjModel, index: SceneIndex):
         self.index = index
         self.model = copy.copy(model)
-        moving: set[int] = set()
+        m = self.model
+        self._collidable = np.array([g for g in range(m.ngeom) if m.geom_contype[g] or m.geom_conaffinity[g]])
+        moving_any: set[int] = set()
         for arm in index.arms.values():
-            moving |= arm.geom_ids
+            moving_any |= arm.geom_ids | arm.finger_geom_ids
         for geoms in index.cube_geoms.values():
-            moving |= geoms
-        for g in moving:
-            self.model.geom_margin[g] = max(self.model.geom_margin[g], CHECK_MARGIN)
-        self.data = mujoco.MjData(self.model)
+            moving_any |= geoms
+        for g in moving_any:
+            m.geom_margin[g] = max(m.geom_margin[g], CHECK_MARGIN)
+        self.data = mujoco.MjData(m)
         self.checks = 0
-        self._base = np.zeros(self.model.nq)
+        n = m.ngeom
+        self._base = np.zeros(m.nq)
         self._arm: ArmIndex | None = None
         self._held: HeldCube | None = None
-        self._moving: frozenset[int] = frozenset()
-        self._other_arm_geoms: frozenset[int] = frozenset()
-        self._allowed: frozenset[frozenset[int]] = frozenset()
-        self._allowed_geoms: frozenset[int] = frozenset()
+        self._moving = np.zeros(n, dtype=bool)
+        self._clear = np.full((n, n), SCENE_CLEARANCE)
+        self._allowed = np.zeros((n, n), dtype=bool)
+        body = set(index.robot_geoms)
+        for arm in index.arms.values():
+            body -= arm.geom_ids | arm.finger_geom_ids
+        self._body_geoms = np.array(sorted(body), dtype=int)
 
     def configure(self, arm: str, base_qpos: np.ndarray, held: HeldCube | None = None,
                   allowed_pairs: Iterable[tuple[int, int]] = (),
@@ -111,23 +128,44 @@ class CollisionChecker:
         Args:
             arm: the arm being moved.
             base_qpos: (nq,) configuration of everything else (other arm, cubes) [m, rad].
-            held: the cube this arm carries, if any.
+            held: the cube this arm carries, if any (carried rigidly with the grip site).
             allowed_pairs: geom id pairs whose contacts are expected (approach, descend).
-            allowed_geoms: geoms whose every contact is expected (a cube being released).
+            allowed_geoms: geoms whose every contact is expected.
         """
-        self._arm = self.index.arms[arm]
+        m, ix = self.model, self.index
+        arm_ix = ix.arms[arm]
+        self._arm = arm_ix
         self._base = np.array(base_qpos, dtype=float)
         self._held = held
-        moving = set(self._arm.geom_ids)
+        hand = sorted(arm_ix.geom_ids | arm_ix.finger_geom_ids)
+        moving = list(hand)
         if held is not None:
-            moving |= self.index.cube_geoms[held.cube]
-            for g in self.index.cube_geoms[held.cube]:
-                for f in self._arm.finger_geom_ids | self._arm.geom_ids:
-                    allowed_pairs = list(allowed_pairs) + [(g, f)]
-        self._moving = frozenset(moving)
-        self._other_arm_geoms = frozenset().union(*(a.geom_ids for n, a in self.index.arms.items() if n != arm))
-        self._allowed = frozenset(frozenset(p) for p in allowed_pairs)
-        self._allowed_geoms = frozenset(allowed_geoms)
+            moving += sorted(ix.cube_geoms[held.cube])
+        self._moving[:] = False
+        self._moving[moving] = True
+        col = self._collidable
+        m.geom_contype[col] = np.where(self._moving[col], 1, 2)
+        m.geom_conaffinity[col] = np.where(self._moving[col], 2, 1)
+        clear = self._clear
+        clear[:] = SCENE_CLEARANCE
+        other = sorted(set().union(*(a.geom_ids | a.finger_geom_ids for n, a in ix.arms.items() if n != arm)))
+        mv = np.array(moving)
+        clear[np.ix_(mv, other)] = ARM_CLEARANCE
+        clear[np.ix_(other, mv)] = ARM_CLEARANCE
+        clear[np.ix_(mv, self._body_geoms)] = BODY_CLEARANCE
+        clear[np.ix_(self._body_geoms, mv)] = BODY_CLEARANCE
+        allowed = self._allowed
+        allowed[:] = False
+        if held is not None:
+            cg = sorted(ix.cube_geoms[held.cube])
+            allowed[np.ix_(cg, hand)] = True
+            allowed[np.ix_(hand, cg)] = True
+        for a, b in allowed_pairs:
+            allowed[a, b] = allowed[b, a] = True
+        ag = list(allowed_geoms)
+        if ag:
+            allowed[ag, :] = True
+            allowed[:, ag] = True
 
     def _pose(self, q: np.ndarray) -> None:
         m, d, arm = self.model, self.data, self._arm
@@ -146,35 +184,20 @@ class CollisionChecker:
             mujoco.mj_kinematics(m, d)
         mujoco.mj_collision(m, d)
 
-    def _clearance(self, g1: int, g2: int) -> float:
-        other = self._other_arm_geoms
-        if g1 in other or g2 in other:
-            return ARM_CLEARANCE
-        robot = self.index.robot_geoms
-        if g1 in robot or g2 in robot:
-            if (g1 in robot and g1 not in self._moving) or (g2 in robot and g2 not in self._moving):
-                return BODY_CLEARANCE
-        return SCENE_CLEARANCE
-
     def contacts(self, q: np.ndarray) -> list[tuple[int, int, float]]:
         """Too-close (geom1, geom2, dist) triples for arm angles ``q`` (7,) [rad]."""
         self.checks += 1
         self._pose(q)
-        d = self.data
-        out = []
-        moving, allowed, allowed_geoms = self._moving, self._allowed, self._allowed_geoms
-        for i in range(d.ncon):
-            c = d.contact[i]
-            g1, g2 = int(c.geom[0]), int(c.geom[1])
-            if g1 not in moving and g2 not in moving:
-                continue
-            if g1 in allowed_geoms or g2 in allowed_geoms:
-                continue
-            if frozenset((g1, g2)) in allowed:
-                continue
-            if c.dist < self._clearance(g1, g2):
-                out.append((g1, g2, float(c.dist)))
-        return out
+        n = self.data.ncon
+        if n == 0:
+            return []
+        con = self.data.contact
+        g = con.geom[:n]
+        dist = con.dist[:n]
+        bad = (dist < self._clear[g[:, 0], g[:, 1]]) & ~self._allowed[g[:, 0], g[:, 1]]
+        if not bad.any():
+            return []
+        return [(int(a), int(b), float(c)) for (a, b), c in zip(g[bad], dist[bad])]
 
     def is_valid(self, q: np.ndarray) -> bool:
         """True when ``q`` is within joint limits and keeps every clearance."""
@@ -185,7 +208,7 @@ class CollisionChecker:
         return not self.contacts(q)
 
     def describe(self, q: np.ndarray) -> list[Contact]:
-        """Named contacts for messages and logs."""
+        """Named too-close contacts, for messages and logs."""
         m = self.model
         name = lambda g: mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom{g}"  # noqa: E731
         return [Contact(name(a), name(b), dist) for a, b, dist in self.contacts(q)]
@@ -288,7 +311,7 @@ class ArmPlanner:
         ss.setStartAndGoalStates(start, goal)
         planner = getattr(og, self.planner_name)(si)
         if hasattr(planner, "setRange"):
-            planner.setRange(1.0)
+            planner.setRange(PLANNER_RANGE)
         ss.setPlanner(planner)
         try:
             status = ss.solve(float(timeout_s if timeout_s is not None else self.timeout_s))

@@ -374,6 +374,9 @@ class SimSession:
                                       transit_planning_ms=tuple(outcome.transit_planning_ms))
                     results[arm] = res
                     self._results.append(res)
+                    if self.video is not None:
+                        self.video.capture(ctx.data, label=f"{ctx.time_ms / 1000:.1f}s {action.describe()}"
+                                                            f"{'' if res.ok else ': ' + str(res.failure)}")
                     if arm in ctx.forced_open:
                         ctx.forced_open.discard(arm)
                         ctx.command(arm, gripper=OPEN)

@@ -121,7 +121,7 @@ def check_tasks(ctx: "SkillContext", expected: Mapping[str, str]) -> list[str]:
             continue  # never arrived in this episode
         got = state[cube]
         if got != want:
-            problems.append(f"{cube}: expected {_describe(want)}, found {_describe(got)}")
+            problems.append(f"{cube}: expected {_describe(want, ctx.world)}, found {_describe(got, ctx.world)}")
             continue
         if want in ctx.index.cube_size:
             pc, pt = ctx.cube_world(cube), ctx.cube_world(want)
@@ -131,7 +131,11 @@ def check_tasks(ctx: "SkillContext", expected: Mapping[str, str]) -> list[str]:
     return problems
 
 
-def _describe(support: str) -> str:
-    if support in (TABLE, "lost") or support.startswith("held:"):
+def _describe(support: str, world: World) -> str:
+    if support == TABLE:
+        return "on the table"
+    if support == "lost" or support.startswith("held:"):
         return support
-    return f"on/in {support}"
+    if support in world and world.get(support).is_bin:
+        return f"in {support}"
+    return f"on {support}"

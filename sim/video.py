@@ -37,7 +37,7 @@ from .backend import INSTALL_HINT
 logger = logging.getLogger(__name__)
 
 #: The default free camera: look-at point (MuJoCo frame [m]), distance [m], azimuth and elevation [deg].
-OVERVIEW = {"lookat": (-0.15, 0.0, 0.95), "distance": 2.35, "azimuth": 180.0, "elevation": -32.0}
+OVERVIEW = {"lookat": (-0.22, 0.0, 0.92), "distance": 1.85, "azimuth": 180.0, "elevation": -34.0}
 
 
 class RenderUnavailable(BadInput):
