@@ -352,6 +352,22 @@ def validate_world(world: World, source: str = "<world>") -> None:
             cur = nxt
 
 
+# --------------------------------------------------------------------------- reach
+#: Where each arm can pick and place, as x (away from the robot) and y (left) bounds in
+#: meters on the table top. The simulator's geometric checks use the same numbers.
+#: The bands overlap around the table's centre line, where both arms reach.
+ARM_REACH: dict[str, tuple[tuple[float, float], tuple[float, float]]] = {
+    "left": ((-0.25, 0.10), (-0.04, 0.55)),
+    "right": ((-0.25, 0.10), (-0.55, 0.04)),
+}
+
+
+def arm_reaches(arm: str, position: Sequence[float]) -> bool:
+    """Whether ``arm`` can reach the table-top point ``position`` (x, y[, z])."""
+    (x0, x1), (y0, y1) = ARM_REACH[arm]
+    return x0 <= position[0] <= x1 and y0 <= position[1] <= y1
+
+
 # --------------------------------------------------------------------------- spatial facts
 _AXES = {"x": 0, "y": 1, "z": 2}
 #: Direction words mapped to (axis, sign): the extreme in that direction maximizes sign * coordinate.

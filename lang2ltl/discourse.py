@@ -1,0 +1,149 @@
+"""Discourse: the MDCG context function G over a monologue's root groundings.
+
+``Phi^C_i = G(Phi^C_{i-1}, Phi_{i-1,root})``. The context is a value: the active
+instructions so far (with the sentence each came from) and the entities the
+recent sentences mentioned, most recent last. G is not commutative and never
+takes the union of contradictory groundings:
+
+* a sentence with instructions appends them and makes its entities the most recent;
+* ``cancel`` ("never mind") withdraws the instructions of the most recent
+  sentence that carried any, and empties the entity context;
+* ``correct(object=..., region=..., arm=...)`` ("no wait, on the blue cube
+  instead", "I meant the right bin") replaces those parts of the most recent
+  instruction and keeps the rest; the corrected instruction becomes the context.
+
+The grounder uses the context for anaphora features; the compiler uses the
+final context's instructions. Both call :func:`advance`, so they agree.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Iterable, Sequence
+
+from .symbols import (ACTION, ARM, DISCOURSE_KINDS, INSTRUCTION_KINDS, MARKER_KINDS, OBJECT, REGION, SET,
+                      Symbol)
+
+
+@dataclass(frozen=True)
+class Instruction:
+    """One active instruction, with where it came from."""
+
+    symbol: Symbol
+    sentence: int
+    text: str = ""
+    markers: frozenset[str] = frozenset()
+    corrected_by: tuple[int, ...] = ()
+
+    @property
+    def sentences(self) -> tuple[int, ...]:
+        """Every sentence that shaped this instruction (its own, then corrections)."""
+        return (self.sentence,) + self.corrected_by
+
+    @property
+    def label(self) -> str:
+        tag = "".join(f"[s{i}]" for i in self.sentences)
+        return f"{tag} {self.text}".strip()
+
+
+@dataclass(frozen=True)
+class Context:
+    """The MDCG context after some sentences."""
+
+    instructions: tuple[Instruction, ...] = ()
+    #: (sentence index, entity symbol) for objects, sets, regions and arms mentioned, most recent last.
+    mentions: tuple[tuple[int, Symbol], ...] = ()
+    cancelled: tuple[int, ...] = ()
+    sentences_seen: int = 0
+    #: Sentences whose correction or cancellation found nothing to act on.
+    unresolved: tuple[int, ...] = ()
+
+    def recent_entities(self) -> list[tuple[int, Symbol]]:
+        """Mentioned entities with their distance in sentences (1 = the previous sentence)."""
+        return [(self.sentences_seen - i, s) for i, s in self.mentions]
+
+    def last_goal_sentence(self) -> int | None:
+        return self.instructions[-1].sentence if self.instructions else None
+
+
+def entities(symbols: Iterable[Symbol]) -> list[Symbol]:
+    """Objects, sets, regions and arms mentioned by root symbols, in a stable order."""
+    out: dict[Symbol, None] = {}
+    for s in symbols:
+        for sub in s.walk():
+            if sub.group in (OBJECT, SET) and sub.kind not in ("table", "missing"):
+                out.setdefault(sub, None)
+            elif sub.group == REGION:
+                out.setdefault(sub, None)
+                ref = sub.get("ref")
+                if isinstance(ref, Symbol) and ref.kind == "object":
+                    out.setdefault(ref, None)
+            elif sub.group == ARM:
+                out.setdefault(sub, None)
+        for key, val in s.args:
+            if key == "arm" and isinstance(val, str):
+                out.setdefault(Symbol("arm", (("arm", val),)), None)
+    return sorted(out, key=str)
+
+
+def advance(ctx: Context, index: int, root: Iterable[Symbol], text: str = "") -> Context:
+    """G: the context after sentence ``index`` with root groundings ``root``."""
+    root = frozenset(root)
+    kinds = {s.kind for s in root}
+    seen = max(ctx.sentences_seen, index + 1)
+    if "cancel" in kinds:
+        last = ctx.last_goal_sentence()
+        if last is None:
+            return replace(ctx, mentions=(), sentences_seen=seen, unresolved=ctx.unresolved + (index,))
+        kept = tuple(i for i in ctx.instructions if i.sentence != last)
+        return Context(kept, (), ctx.cancelled + (last,), seen, ctx.unresolved)
+    corrections = [s for s in root if s.kind == "correct"]
+    if corrections:
+        if not ctx.instructions:
+            return replace(ctx, sentences_seen=seen, unresolved=ctx.unresolved + (index,))
+        last = ctx.instructions[-1]
+        fixed = last.symbol
+        for c in sorted(corrections, key=str):
+            fixed = apply_correction(fixed, c)
+        new_last = replace(last, symbol=fixed, corrected_by=last.corrected_by + (index,))
+        mentions = tuple((index, e) for e in entities([fixed]))
+        return Context(ctx.instructions[:-1] + (new_last,), mentions, ctx.cancelled, seen, ctx.unresolved)
+    instructions = sorted((s for s in root if s.kind in INSTRUCTION_KINDS), key=str)
+    markers = frozenset(s.kind for s in root if s.kind in MARKER_KINDS)
+    if not instructions:
+        return replace(ctx, sentences_seen=seen)
+    new = tuple(Instruction(s, index, text, markers) for s in instructions)
+    mentions = tuple((index, e) for e in entities(instructions))
+    return Context(ctx.instructions + new, mentions, ctx.cancelled, seen, ctx.unresolved)
+
+
+def apply_correction(target: Symbol, correction: Symbol) -> Symbol:
+    """Replace the object, region or arm of ``target`` with the ones ``correction`` states."""
+    if target.kind == "sequence":
+        return target.replace(then=apply_correction(target["then"], correction))
+    if target.kind in ("never", "whenever", "repeat", "until"):
+        return target.replace(rule=apply_correction(target["rule"], correction))
+    if target.group != ACTION:
+        return target
+    changes = {}
+    spec = target.spec
+    for key in ("object", "region", "arm"):
+        val = correction.get(key)
+        if val is not None and spec.arg(key) is not None:
+            changes[key] = val
+    if correction.get("region") is not None and target.kind == "pick":
+        # "pick up the red cube" + "I meant put it in the bin": the correction adds a destination.
+        return Symbol.make("place", object=changes.get("object", target.get("object")),
+                           region=correction["region"], arm=changes.get("arm", target.get("arm")))
+    return target.replace(**changes)
+
+
+def run(roots: Sequence[Iterable[Symbol]], texts: Sequence[str] | None = None) -> list[Context]:
+    """Contexts before each sentence, and after the last (``len(roots) + 1`` values)."""
+    out = [Context()]
+    for i, root in enumerate(roots):
+        out.append(advance(out[-1], i, root, texts[i] if texts else ""))
+    return out
+
+
+def is_discourse_only(root: Iterable[Symbol]) -> bool:
+    return bool(root) and all(s.kind in DISCOURSE_KINDS for s in root)
