@@ -12,7 +12,6 @@ from dataclasses import dataclass
 from typing import Iterable
 
 from lang2ltl.errors import BadInput, Lang2LtlError
-from lang2ltl.pipeline import evaluate
 from lang2ltl.symbols import BadSymbol, parse_symbol
 from lang2ltl.task import MissingObject
 from lang2ltl.world import final_state_problems
@@ -54,8 +53,40 @@ def check_spans(entry: Entry) -> list[str]:
             for y in spans[j + 1:]:
                 if y[0] >= x[1]:
                     break
-                if not (x[0] <= y[0] and y[1] <= x[1]):
+                if not ((x[0] <= y[0] and y[1] <= x[1]) or (y[0] <= x[0] and x[1] <= y[1])):
                     out.append(f"sentence {i}: phrases {x} and {y} overlap without nesting")
+    return out
+
+
+def check_relations(entry: Entry, world) -> list[str]:
+    """Spatial labels must be true: an object described with a relation or region PP satisfies it."""
+    from lang2ltl.spatial import satisfies
+    from lang2ltl.symbols import OBJECT, REGION, RELATION
+    out = []
+    for i, s in enumerate(entry.sentences):
+        for p in s.phrases:
+            objs = [parse_symbol(t, world) for t in p.symbols]
+            objs = [o for o in objs if o.kind == "object"]
+            if len(objs) != 1 or p.type != "NP":
+                continue
+            o = world.get(objs[0].id)
+            inner = [q for q in s.phrases if q is not p and p.span[0] <= q.span[0] and q.span[1] <= p.span[1]
+                     and q.type == "PP"]
+            # direct children only: PPs not inside another PP of this NP
+            direct = [q for q in inner if not any(r is not q and r.span[0] <= q.span[0] and q.span[1] <= r.span[1]
+                                                  and r.type in ("PP", "NP") and r is not p and
+                                                  p.span[0] <= r.span[0] and r.span[1] <= p.span[1]
+                                                  for r in s.phrases)]
+            for q in direct:
+                for t in q.symbols:
+                    rel = parse_symbol(t, world)
+                    if rel.group not in (RELATION, REGION):
+                        continue
+                    among = [x.id for x in world.objects if x.type == o.type and x.arrives_at_ms is None
+                             and (o.color is None or x.color == o.color or rel.kind in ("closest",))]
+                    if not satisfies(world, o.id, rel, among):
+                        out.append(f"sentence {i}: '{entry.phrase_text(p)}' is {o.id}, which is not {rel} "
+                                   f"(among {', '.join(among)})")
     return out
 
 
@@ -86,16 +117,18 @@ def validate_entry(entry: Entry, outcome: bool = True) -> list[str]:
         missing = [c.id for c in world.cubes if c.id not in entry.expected.final_state]
         if missing:
             problems.append(f"expected final_state leaves out {', '.join(missing)}")
+    if not problems:
+        problems += check_relations(entry, world)
     if problems or not outcome:
         return problems
     texts = [entry.sentence_text(i) for i in range(len(entry.sentences))]
     phrases = {}
     for s in entry.sentences:
-        for p in s.phrases:
+        for p in sorted(s.phrases, key=lambda p: p.span[1] - p.span[0]):
             for t in p.symbols:
-                for sub in parse_symbol(t, world).walk():
-                    phrases.setdefault(sub, entry.phrase_text(p))
+                phrases.setdefault(parse_symbol(t, world), entry.phrase_text(p))
     exp = entry.expected
+    from lang2ltl.pipeline import evaluate  # synthesis is only loaded when outcomes are checked
     try:
         result = evaluate(world, roots, texts, phrases, find_core=exp.unrealizable is not None)
     except MissingObject as exc:

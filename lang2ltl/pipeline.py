@@ -84,13 +84,12 @@ def instructions_of(roots: Sequence[frozenset[Symbol]], texts: Sequence[str]) ->
 
 
 def phrase_index(groundings: Groundings) -> dict[Symbol, str]:
-    """Symbol -> the text of the first phrase grounded to it (for messages about missing objects)."""
+    """Symbol -> the text of the smallest phrase grounded to it (for messages about missing objects)."""
     out: dict[Symbol, str] = {}
     for s in groundings.sentences:
-        for p in s.phrases:
+        for p in sorted(s.phrases, key=lambda p: p.span[1] - p.span[0]):
             for sym in p.symbols:
-                for sub in sym.walk():
-                    out.setdefault(sub, p.text)
+                out.setdefault(sym, p.text)
     return out
 
 

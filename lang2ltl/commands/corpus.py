@@ -19,6 +19,8 @@ def add_arguments(p) -> None:
     a.add_argument("files", nargs="+")
     a.add_argument("--replace", action="store_true", help="replace entries with the same id")
     a.add_argument("--dry-run", action="store_true", help="validate only")
+    a.add_argument("--no-outcome", action="store_true", help="with --dry-run: skip compiling the labels")
+    a.add_argument("--out", help="JSONL file to add to (default: corpora/<task>.jsonl)")
     sh = sub.add_parser("show", help="print entries in bracket notation")
     sh.add_argument("ids", nargs="+")
     an = sub.add_parser("annotate", help="propose a bracket skeleton for a text in a world, for an author to correct")
@@ -83,7 +85,10 @@ def _add(args) -> int:
     new = []
     for f in args.files:
         new += from_bracket(read_text_file(f, "bracket file"), f)
-    problems = validate(new)
+    if args.no_outcome and not args.dry_run:
+        print("lang2ltl corpus add: error: --no-outcome only checks (use it with --dry-run)", file=sys.stderr)
+        return 2
+    problems = validate(new, outcome=not args.no_outcome)
     for p in problems:
         print(p)
     if problems:
@@ -93,18 +98,26 @@ def _add(args) -> int:
         print(f"{len(new)} entries valid", file=sys.stderr)
         return 0
     existing = load_corpus()
-    ids = {e.id for e in existing}
-    clash = [e.id for e in new if e.id in ids]
+    new_ids = {e.id for e in new}
+    clash = [e.id for e in existing if e.id in new_ids]
     if clash and not args.replace:
         print(f"lang2ltl corpus add: error: ids already in the corpus: {', '.join(clash)} (use --replace)",
               file=sys.stderr)
         return 2
-    for task in ("sorting", "stacking"):
-        path = CORPUS_DIR / f"{task}.jsonl"
-        keep = [e for e in existing if e.task == task and e.id not in {n.id for n in new}]
-        add = [e for e in new if e.task == task]
-        if add:
-            write_jsonl(path, sorted(keep + add, key=lambda e: e.id))
+    from pathlib import Path
+    targets = {}
+    for e in new:
+        targets.setdefault(Path(args.out) if args.out else CORPUS_DIR / f"{e.task}.jsonl", []).append(e)
+    by_file: dict[str, list] = {}
+    for e in existing:
+        by_file.setdefault(e.file, []).append(e)
+    for path, add in targets.items():
+        keep = [e for e in load_corpus([path]) if e.id not in new_ids] if path.exists() else []
+        write_jsonl(path, sorted(keep + add, key=lambda e: e.id))
+    for f, entries in by_file.items():  # --replace: drop replaced ids from the other files
+        if Path(f) in targets or not any(e.id in new_ids for e in entries):
+            continue
+        write_jsonl(f, [e for e in entries if e.id not in new_ids])
     print(f"added {len(new)} entries", file=sys.stderr)
     return 0
 
