@@ -20,7 +20,7 @@ Faults JSON (``--faults FILE``) is a list of objects:
     off the table, and the cube becomes ``lost``.
 
 Events (:class:`Event`) are what happened, in order: ``arrival``, ``fault``,
-``grasp_lost`` and ``cube_lost``. ``SimSession.drain_events`` returns those since
+``grasp_lost``, ``cube_lost`` and ``assist`` (an idle arm moved home to make room). ``SimSession.drain_events`` returns those since
 the last call; the report lists them all.
 """
 from __future__ import annotations
@@ -34,7 +34,7 @@ from lang2ltl.io import load_json_file
 from lang2ltl.world import ARMS, UnknownObject, World
 
 FAULT_KINDS = ("release", "knock")
-EVENT_KINDS = ("arrival", "fault", "grasp_lost", "cube_lost")
+EVENT_KINDS = ("arrival", "fault", "grasp_lost", "cube_lost", "assist")
 #: Default knock: horizontal speed away from the centre line and upward speed [m/s].
 KNOCK_SPEED = (0.6, 0.4)
 

@@ -19,7 +19,11 @@ control step) when every position they involve -- the cube, its destination,
 each arm's home -- lies at least :data:`CONCURRENT_MARGIN` on the acting arm's
 own side of the centre line (y > 0.1 m for the left arm, y < -0.1 m for the
 right). Otherwise they run one after the other, left arm first, as listed. While
-one arm plans, the other arm is an obstacle at its current configuration.
+one arm plans, the other arm is an obstacle at its current configuration. When a
+sequential action fails for want of room (``ik_failed``, ``planning_failed``,
+``planning_timeout``, ``target_blocked``) while the other arm idles away from home
+-- typically hovering over the centre line after a pick there -- the session moves
+that arm home (an ``assist`` event) and tries the action once more.
 
 Every control step the session also: sets down arriving cubes whose
 ``arrives_at_ms`` has come; applies timed faults; marks cubes that left the
@@ -31,7 +35,7 @@ from __future__ import annotations
 import logging
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Iterable, Sequence
 
 import mujoco
@@ -57,6 +61,8 @@ logger = logging.getLogger(__name__)
 CONCURRENT_MARGIN = 0.10
 #: Settling time before the clock starts [control steps].
 SETTLE_STEPS = 10
+#: Failures that moving the other (idle) arm out of the way may cure.
+ROOM_FAILURES = ("ik_failed", "planning_failed", "planning_timeout", "target_blocked")
 #: The longest a single skill may run in simulated time before it is stopped [ms].
 SKILL_TIME_LIMIT_MS = 60_000.0
 
@@ -335,16 +341,47 @@ class SimSession:
         if self._concurrent_ok(actions):
             by_arm = self._run(actions)
             return [by_arm[a.arm] for a in actions]
-        out = []
-        for a in actions:
-            out.append(self._run([a])[a.arm])
-        return out
+        return [self._run_making_room(a) for a in actions]
+
+    def _run_making_room(self, action: Action) -> SkillResult:
+        """Run one action; if it fails for want of room and the other arm is idle away from
+        home, move that arm home (an ``assist`` event) and try the action once more."""
+        res = self._run([action], record=False)[action.arm]
+        other = "right" if action.arm == "left" else "left"
+        ctx = self.ctx
+        if (not res.ok and res.failure in ROOM_FAILURES
+                and float(np.max(np.abs(ctx.arm_q(other) - ctx.home_for(other)))) > 0.05):
+            home = self._run([Action("home", other)], record=False)[other]
+            ctx.emit(Event("assist", ctx.time_ms, arm=other,
+                           detail=f"moved home to make room for {action.describe()} "
+                                  f"({res.failure}: {res.detail})" + ("" if home.ok else f"; {home.failure}")))
+            if home.ok:
+                retry = self._run([action], record=False)[action.arm]
+                res = replace(retry, detail=f"{retry.detail} (after moving the {other} arm home)",
+                              wall_ms=retry.wall_ms + res.wall_ms + home.wall_ms,
+                              sim_ms=retry.sim_ms + res.sim_ms + home.sim_ms,
+                              planning_ms=retry.planning_ms + res.planning_ms + home.planning_ms,
+                              ik_ms=retry.ik_ms + res.ik_ms + home.ik_ms, started_ms=res.started_ms,
+                              transit_planning_ms=(res.transit_planning_ms + home.transit_planning_ms
+                                                   + retry.transit_planning_ms))
+        self._record(res)
+        return res
 
     def execute(self, action: Action) -> SkillResult:
         """Run a single action."""
         return self.execute_step([action])[0]
 
-    def _run(self, actions: Sequence[Action]) -> dict[str, SkillResult]:
+    def _record(self, res: SkillResult) -> None:
+        self._results.append(res)
+        if self.video is not None:
+            self.video.capture(self.ctx.data, label=f"{self.ctx.time_ms / 1000:.1f}s {res.action.describe()}"
+                                                    f"{'' if res.ok else ': ' + str(res.failure)}")
+        if res.ok:
+            logger.info("%s: ok (%s)", res.action.describe(), res.detail)
+        else:
+            logger.info("%s: %s (%s)", res.action.describe(), res.failure, res.detail)
+
+    def _run(self, actions: Sequence[Action], record: bool = True) -> dict[str, SkillResult]:
         ctx = self.ctx
         gens = {}
         starts: dict[str, tuple[float, float]] = {}
@@ -373,17 +410,11 @@ class SimSession:
                                       started_ms=sim0,
                                       transit_planning_ms=tuple(outcome.transit_planning_ms))
                     results[arm] = res
-                    self._results.append(res)
-                    if self.video is not None:
-                        self.video.capture(ctx.data, label=f"{ctx.time_ms / 1000:.1f}s {action.describe()}"
-                                                            f"{'' if res.ok else ': ' + str(res.failure)}")
+                    if record:
+                        self._record(res)
                     if arm in ctx.forced_open:
                         ctx.forced_open.discard(arm)
                         ctx.command(arm, gripper=OPEN)
-                    if res.ok:
-                        logger.info("%s: ok (%s)", action.describe(), res.detail)
-                    else:
-                        logger.info("%s: %s (%s)", action.describe(), res.failure, res.detail)
             if gens:
                 self._physics_step()
         return results
