@@ -354,11 +354,11 @@ def validate_world(world: World, source: str = "<world>") -> None:
 
 # --------------------------------------------------------------------------- reach
 #: Where each arm can pick and place, as x (away from the robot) and y (left) bounds in
-#: meters on the table top. The simulator's geometric checks use the same numbers.
-#: The bands overlap around the table's centre line, where both arms reach.
+#: meters on the table top. Each arm reaches the whole cube workspace (|y| <= 0.32),
+#: across the centre line, and the bin on its own side; the simulator uses the same numbers.
 ARM_REACH: dict[str, tuple[tuple[float, float], tuple[float, float]]] = {
-    "left": ((-0.25, 0.10), (-0.04, 0.55)),
-    "right": ((-0.25, 0.10), (-0.55, 0.04)),
+    "left": ((-0.25, 0.10), (-0.32, 0.55)),
+    "right": ((-0.25, 0.10), (-0.55, 0.32)),
 }
 
 

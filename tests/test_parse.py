@@ -1,0 +1,112 @@
+"""Phrase trees from spaCy on sentences in the styles untrained users write."""
+import pytest
+
+from lang2ltl.errors import BadInput
+from lang2ltl.parse import MAX_CHARS, Parser, TextTooLong
+
+
+@pytest.fixture(scope="module")
+def parser():
+    return Parser()
+
+
+STYLES = [
+    "Pick up the blue cube with your right hand.",
+    "pick up the red block and put it in the left basket",                 # lowercase, no punctuation, run-on
+    "grab the red cube then put it on the blue one",                       # run-on without "and"
+    "put teh bleu cube in teh rigth bin",                                  # typos
+    "put the cube that is next to the green one on top of the red cube",   # relative clause
+    "Could you please take the leftmost yellow block and drop it into the crate on your right?",
+    "Whenever you see a red cube, put it in the left bin.",
+    "Don't touch the blue cube until the red one is in the bin.",
+    "No wait, put it on the blue cube instead.",
+    "never mind",
+    "ok so um the green ones go in the bin on the left i guess",
+]
+
+
+def _check_tree(sent):
+    ids = [p.id for p in sent.phrases]
+    assert len(ids) == len(set(ids))
+    assert sent.root.parent is None and sent.root.id == f"s{sent.index}.p0"
+    for p in sent.phrases:
+        for c in sent.children(p):
+            assert c.parent == p.id
+            assert p.span[0] <= c.span[0] and c.span[1] <= p.span[1]
+        assert set(p.words) <= set(p.tokens)
+    # every non-punctuation token belongs to exactly one phrase's words
+    owned = [w for p in sent.phrases for w in p.words if not sent.tokens[w].pos == "PUNCT"]
+    assert sorted(owned) == sorted(set(owned))
+    assert sorted(set(owned)) == [t.i for t in sent.tokens if t.pos != "PUNCT" and t.text.strip()]
+
+
+@pytest.mark.parametrize("text", STYLES)
+def test_phrase_trees_are_well_formed(parser, text):
+    parse = parser.parse(text)
+    assert parse.sentences
+    for sent in parse.sentences:
+        _check_tree(sent)
+        assert sent.parse_ms > 0
+
+
+def test_imperative_gets_verb_root_with_argument_phrases(parser):
+    sent = parser.parse("Drop it in the right bin.").sentences[0]
+    assert sent.bracketed() == "[VP Drop [NP it] [PP in [NP the right bin]] .]"
+    root = sent.root
+    assert [c.type for c in sent.children(root)] == ["NP", "PP"]
+    pp = sent.children(root)[1]
+    assert "the right bin" == sent.text[sent.children(pp)[0].span[0]:sent.children(pp)[0].span[1]]
+
+
+def test_run_on_keeps_both_verbs(parser):
+    sent = parser.parse("grab the red cube then put it on the blue one").sentences[0]
+    vps = [p for p in sent.phrases if p.type == "VP"]
+    assert len(vps) == 2
+    assert any(sent.tokens[p.head].lemma == "put" for p in vps)
+
+
+def test_negation_and_subordinate_clauses_are_phrases(parser):
+    sent = parser.parse("Don't touch the blue cube until the red one is in the bin.").sentences[0]
+    types = {p.type for p in sent.phrases}
+    assert {"NEG", "SBAR", "NP", "PP"} <= types
+    sbar = next(p for p in sent.phrases if p.type == "SBAR")
+    assert sent.text[sbar.span[0] - sent.span[0]:sbar.span[1] - sent.span[0]].startswith("until")
+
+
+def test_spans_index_the_monologue_text(parser):
+    text = "Pick up the blue cube. Drop it in the right bin. Then put the red ones in the left bin."
+    parse = parser.parse(text)
+    assert len(parse.sentences) == 3
+    for sent in parse.sentences:
+        assert text[sent.span[0]:sent.span[1]] == sent.text
+        for p in sent.phrases:
+            assert text[p.span[0]:p.span[1]].strip() == text[p.span[0]:p.span[1]]
+    last = parse.sentences[2]
+    np = [p for p in last.phrases if p.type == "NP"][0]
+    assert text[np.span[0]:np.span[1]] == "the red ones"
+
+
+def test_caller_segmentation_is_used(parser):
+    text = "pick up the red cube and put it in the bin then the blue one in the other bin"
+    parse = parser.parse(text, sentences=[(0, 42), (43, len(text))])
+    assert [s.text for s in parse.sentences] == [text[:42], text[43:]]
+
+
+def test_ids_are_stable_across_parses(parser):
+    a = parser.parse("put the red cube on the blue cube").sentences[0]
+    b = parser.parse("put the red cube on the blue cube").sentences[0]
+    assert a.phrases == b.phrases
+
+
+def test_bad_text(parser):
+    with pytest.raises(BadInput, match="empty"):
+        parser.parse("   ")
+    with pytest.raises(TextTooLong):
+        parser.parse("put the red cube in the bin. " * (MAX_CHARS // 20))
+    with pytest.raises(BadInput):
+        parser.parse("put it there", sentences=[(5, 3)])
+
+
+def test_hundred_sentences_are_accepted(parser):
+    text = " ".join(f"Put the red cube in the left bin number {i}." for i in range(100))
+    assert len(parser.parse(text).sentences) == 100

@@ -1,0 +1,115 @@
+"""Resolving instructions in a world: sets, arms, orderings, towers, sorting, missing objects."""
+import pytest
+
+from lang2ltl.discourse import run
+from lang2ltl.symbols import parse_symbol
+from lang2ltl.task import BadInstruction, HandoverNeeded, MissingObject, build_task
+from lang2ltl.world import parse_world
+
+SORT = parse_world({"objects": [
+    {"id": "r1", "type": "cube", "color": "red", "position": [0.0, 0.20, 0.02]},
+    {"id": "r2", "type": "cube", "color": "red", "position": [-0.1, -0.25, 0.02]},
+    {"id": "b1", "type": "cube", "color": "blue", "position": [0.05, -0.15, 0.02]},
+    {"id": "g1", "type": "cube", "color": "green", "position": [-0.15, 0.28, 0.02], "arrives_at_ms": 3000},
+    {"id": "left_bin", "type": "bin", "position": [-0.10, 0.45, 0.0]},
+    {"id": "right_bin", "type": "bin", "position": [-0.10, -0.45, 0.0]},
+]})
+
+
+def task(world, *roots, texts=None):
+    roots = [frozenset(parse_symbol(s, world) for s in r) for r in roots]
+    texts = texts or [f"sentence {i}" for i in range(len(roots))]
+    return build_task(world, run(roots, texts)[-1].instructions)
+
+
+def test_sets_resolve_to_present_cubes_and_reactive_rules_add_arrivals():
+    t = task(SORT, ["place(all(colour=red), in(left_bin))"])
+    assert sorted(g.cube for g in t.goals) == ["r1", "r2"]
+    t = task(SORT, ["whenever(place(all(type=cube), in(left_bin)))"])
+    goals = {g.cube: g for g in t.goals}
+    assert set(goals) == {"r1", "r2", "b1", "g1"} and goals["g1"].conditional and not goals["r1"].conditional
+
+
+def test_arm_defaults_to_the_destination_side_and_continues_a_hold():
+    t = task(SORT, ["place(r2, in(left_bin))"])
+    (g,) = t.goals
+    assert g.arm == "left" or g.arm == "right"
+    t = task(SORT, ["place(b1, in(right_bin))"])
+    assert t.goals[0].arm == "right"
+    t = task(SORT, ["pick(object=b1, arm=right)"], ["place(b1, in(right_bin))"])
+    assert [g.arm for g in t.goals] == ["right", "right"]
+    assert t.goals[1].after == ("g0",) and not t.goals[0].persistent and t.goals[1].persistent
+
+
+def test_handover_is_reported_when_no_arm_reaches_both_ends():
+    far = parse_world({"objects": SORT.to_json()["objects"] + [
+        {"id": "r3", "type": "cube", "color": "red", "position": [0.08, -0.40, 0.02]}]})
+    with pytest.raises(HandoverNeeded, match="handing cubes between arms"):
+        task(far, ["place(r3, in(left_bin))"])  # only the right arm reaches r3, only the left the left bin
+
+
+def test_then_orders_after_the_previous_sentence_and_before_reverses():
+    t = task(SORT, ["place(r1, in(left_bin))"], ["then", "place(b1, in(right_bin))"])
+    assert t.goals[1].after == ("g0",)
+    t = task(SORT, ["place(r1, in(left_bin))"], ["before", "place(b1, in(right_bin))"])
+    assert t.goals[0].after == ("g1",) and t.goals[1].after == ()
+    t = task(SORT, ["place(r1, in(left_bin))"], ["place(b1, in(right_bin))"])
+    assert all(g.after == () for g in t.goals)
+
+
+def test_sequence_orders_within_a_sentence():
+    t = task(SORT, ["sequence(first=place(b1, in(right_bin)), then=place(r1, in(left_bin)))"])
+    assert {g.cube: g.after for g in t.goals} == {"b1": (), "r1": ("g0",)}
+
+
+def test_later_goals_on_the_same_cube_make_earlier_ones_transient():
+    t = task(SORT, ["place(r1, in(left_bin))"], ["place(r1, on(b1))"])
+    assert [g.persistent for g in t.goals] == [False, True] and t.goals[1].after == ("g0",)
+
+
+def test_several_cubes_on_one_cube_make_a_tower_and_stack_keeps_existing_stacks():
+    t = task(SORT, ["place(all(colour=red), on(b1))"])
+    assert [(g.cube, g.target) for g in t.goals] == [("r1", "b1"), ("r2", "r1")]
+    stacked = parse_world({"objects": [
+        {"id": "r1", "type": "cube", "color": "red", "position": [0.0, 0.2, 0.02]},
+        {"id": "g1", "type": "cube", "color": "green", "position": [0.0, 0.2, 0.06], "on": "r1"},
+        {"id": "b1", "type": "cube", "color": "blue", "position": [0.0, 0.1, 0.02]}]})
+    t = task(stacked, ["stack(all(type=cube))"])
+    assert [(g.cube, g.target) for g in t.goals] == [("g1", "r1"), ("b1", "g1")]  # the r1-g1 stack is kept
+
+
+def test_unstack_moves_the_cube_and_everything_above_it():
+    stacked = parse_world({"objects": [
+        {"id": "r1", "type": "cube", "color": "red", "position": [0.0, 0.2, 0.02]},
+        {"id": "g1", "type": "cube", "color": "green", "position": [0.0, 0.2, 0.06], "on": "r1"},
+        {"id": "b1", "type": "cube", "color": "blue", "position": [0.0, 0.2, 0.10], "on": "g1"}]})
+    t = task(stacked, ["unstack(g1)"])
+    assert [(g.cube, g.target) for g in t.goals] == [("b1", "table"), ("g1", "table")]
+
+
+def test_sort_sends_each_colour_to_the_bin_on_its_side():
+    t = task(SORT, ["sort(all(type=cube))"])
+    assert {g.cube: g.target for g in t.goals} == {"r1": "left_bin", "r2": "left_bin", "b1": "right_bin"} or \
+        {g.cube: g.target for g in t.goals} == {"r1": "right_bin", "r2": "right_bin", "b1": "left_bin"}
+
+
+def test_rest_means_cubes_no_earlier_instruction_mentioned():
+    t = task(SORT, ["place(r1, in(left_bin))"], ["place(rest(type=cube), in(right_bin))"])
+    assert sorted(g.cube for g in t.goals[1:]) == ["b1", "r2"]
+
+
+def test_never_and_until_become_rules():
+    t = task(SORT, ["never(place(object=all(type=cube), region=in(left_bin)))"],
+             ["until(never(pick(b1)), state(r1, in(left_bin)))"])
+    r0, r1 = t.rules
+    assert r0.action == "place" and r0.targets == ("left_bin",) and r0.until is None
+    assert r1.action == "pick" and r1.cubes == ("b1",) and r1.until == t.conditions[0].id
+
+
+def test_missing_objects_and_impossible_instructions_are_named():
+    with pytest.raises(MissingObject, match="no purple cube"):
+        task(SORT, ["place(missing(colour=purple, type=cube), in(left_bin))"])
+    with pytest.raises(BadInstruction, match="bin"):
+        task(SORT, ["pick(left_bin)"])
+    with pytest.raises(BadInstruction, match="itself"):
+        task(SORT, ["place(r1, on(r1))"])
