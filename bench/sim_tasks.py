@@ -45,7 +45,7 @@ from lang2ltl.world import World  # noqa: E402
 from sim.layout import random_world  # noqa: E402
 
 #: Relay spots on the centre line (x, y) used by cubes crossing sides, per giving arm [m].
-RELAY = {"left": [(-0.20, 0.0), (-0.04, 0.0)], "right": [(-0.12, 0.0), (0.04, 0.0)]}
+RELAY = {"left": [(-0.24, 0.0), (-0.10, 0.0)], "right": [(-0.17, 0.0), (-0.03, 0.0)]}
 #: Where the tower goes [m].
 TOWER = (-0.08, 0.0)
 
@@ -134,7 +134,7 @@ def run_episode(task: str, seed: int, video_dir: str | None = None) -> dict[str,
         "sim_s": report["timings"]["sim_ms"] / 1000.0,
         "wall_s": run_s, "setup_s": setup_s,
         "transit_planning_ms": report["timings"]["transit_planning_ms"],
-        "ik_ms_total": report["timings"]["ik_ms_total"], "ik_calls": report["timings"]["ik_calls"],
+        "ik_total_ms": report["timings"]["ik_total_ms"], "ik_calls": report["timings"]["ik_calls"],
         "grasp_retries": report["grasp_retries"], "weld_fallback_uses": report["weld_fallback_uses"],
         "final_state": report["final_state"], "expected": expected,
     }
@@ -242,7 +242,7 @@ def summarize(episodes: list[dict[str, Any]]) -> dict[str, Any]:
                 "transit_plans": len(plan),
                 "planning_median_ms": statistics.median(plan) if plan else None,
                 "planning_p95_ms": pct(plan, 0.95),
-                "ik_ms_per_call": sum(e["ik_ms_total"] for e in eps) / max(1, ik_calls),
+                "ik_ms_per_call": sum(e["ik_total_ms"] for e in eps) / max(1, ik_calls),
                 "sim_s_median": statistics.median(e["sim_s"] for e in eps),
                 "wall_s_median": statistics.median(e["wall_s"] for e in eps),
                 "setup_s_median": statistics.median(e["setup_s"] for e in eps),

@@ -7,25 +7,29 @@ named :class:`GeometryError` (a :class:`lang2ltl.errors.BadInput`, exit code 2)
 whose one-line message names the object and the numbers.
 
 Reachable region (CONTRACTS frame, meters; documented in ``sim/README.md``).
-Each arm reaches an axis-aligned box on its own side plus a strip across the
-centre line, for top-down grasps with a 10 cm approach above:
+Measured with the collision-checked IK of :mod:`sim.ik` (top-down grasp and the
+pose 10 cm above it, the other arm at its nominal posture), then shrunk by a
+margin. For the *left* arm it is the set of cube centres with
 
-==========  ======================  ======================  ==============
-arm         x                       y                       z (cube centre)
-==========  ======================  ======================  ==============
-left        -0.25 .. 0.10           -0.04 .. 0.55           0.0 .. 0.22
-right       -0.25 .. 0.10           -0.55 .. 0.04           0.0 .. 0.22
-==========  ======================  ======================  ==============
+- ``-0.25 <= x <= 0.10`` and ``0 <= z <= 0.22``,
+- ``y_in(x) <= y <= 0.55``, where ``y_in(x) = -0.04`` for ``x <= -0.08`` and rises
+  linearly to ``+0.08`` at ``x = 0.10`` (the arm reaches less far across the
+  centre line the farther forward it goes).
+
+The right arm's region is the mirror image (``y -> -y``). Both arms reach the
+centre strip ``|y| <= 0.04`` for ``x <= -0.08`` (narrowing to nothing at
+``x = -0.02``): that is where cubes change hands and towers are built.
 
 A cube must lie in the region of at least one arm; a bin's whole inner floor
-must lie in the region of at least one arm. The same boxes are what
-:mod:`sim.layout` samples from, and :mod:`sim.skills` reports ``unreachable``
-for an arm asked to go outside its box.
+must lie in the region of at least one arm. :mod:`sim.layout` samples from
+inside the regions, and :mod:`sim.skills` reports ``unreachable`` for an arm
+asked to go outside its own.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 from lang2ltl.errors import BadInput
 from lang2ltl.world import ARMS, BIN_SIZE, BIN_WALL_HEIGHT, TABLE, World, WorldObject
@@ -43,24 +47,50 @@ MAX_REACH_Z = 0.22
 
 
 @dataclass(frozen=True)
-class Box:
-    """An axis-aligned box in the CONTRACTS frame [m]."""
+class ReachRegion:
+    """One arm's reachable cube centres (see the module docstring); CONTRACTS frame [m].
 
-    x: tuple[float, float]
-    y: tuple[float, float]
+    ``side`` is +1 for the left arm and -1 for the right; ``u = side * y`` is the
+    distance toward the arm's own side.
+    """
+
+    side: int
+    x: tuple[float, float] = (-0.25, 0.10)
     z: tuple[float, float] = (0.0, MAX_REACH_Z)
+    u_outer: float = 0.55
+    u_inner_back: float = -0.04
+    kink_x: float = -0.08
+    u_inner_front: float = 0.08
 
-    def contains(self, p: tuple[float, float, float] | list[float], margin: float = 0.0) -> bool:
-        return (self.x[0] - margin <= p[0] <= self.x[1] + margin
-                and self.y[0] - margin <= p[1] <= self.y[1] + margin
-                and self.z[0] - margin <= p[2] <= self.z[1] + margin)
+    def inner(self, x: float) -> float:
+        """Smallest ``u = side * y`` reached at depth ``x`` [m]."""
+        if x <= self.kink_x:
+            return self.u_inner_back
+        t = (x - self.kink_x) / (self.x[1] - self.kink_x)
+        return self.u_inner_back + t * (self.u_inner_front - self.u_inner_back)
+
+    @property
+    def y(self) -> tuple[float, float]:
+        """The widest y interval of the region [m]."""
+        lo, hi = self.u_inner_back, self.u_outer
+        return (lo, hi) if self.side > 0 else (-hi, -lo)
+
+    def contains(self, p: tuple[float, float, float] | list[float] | Any, margin: float = 0.0) -> bool:
+        """True when ``p`` lies in the region grown by ``margin`` [m]."""
+        x, y, z = float(p[0]), float(p[1]), float(p[2])
+        u = self.side * y
+        return (self.x[0] - margin <= x <= self.x[1] + margin and self.z[0] - margin <= z <= self.z[1] + margin
+                and self.inner(min(max(x, self.x[0]), self.x[1])) - margin <= u <= self.u_outer + margin)
+
+    def describe(self) -> str:
+        arm = "left" if self.side > 0 else "right"
+        s = "" if self.side > 0 else "-"
+        return (f"{arm} arm x {self.x[0]:+.2f}..{self.x[1]:+.2f}, {s}y from {self.u_inner_back:+.2f} "
+                f"(rising to {self.u_inner_front:+.2f} at the front) to {self.u_outer:+.2f}")
 
 
 #: The documented reachable region of each arm (cube centres for top-down grasps).
-REACH: dict[str, Box] = {
-    "left": Box(x=(-0.25, 0.10), y=(-0.04, 0.55)),
-    "right": Box(x=(-0.25, 0.10), y=(-0.55, 0.04)),
-}
+REACH: dict[str, ReachRegion] = {"left": ReachRegion(+1), "right": ReachRegion(-1)}
 
 
 class GeometryError(BadInput):
@@ -193,13 +223,9 @@ def validate_geometry(world: World, source: str = "<world>") -> None:
 
 
 def _region_text() -> str:
-    parts = []
-    for arm in ARMS:
-        r = REACH[arm]
-        parts.append(f"{arm} arm x {r.x[0]:+.2f}..{r.x[1]:+.2f}, y {r.y[0]:+.2f}..{r.y[1]:+.2f}")
-    return "reachable: " + "; ".join(parts) + " (meters, table-centre frame)"
+    return "reachable: " + "; ".join(REACH[arm].describe() for arm in ARMS) + " (meters, table-centre frame)"
 
 
-__all__ = ["REACH", "Box", "GeometryError", "OutOfReach", "OffTable", "Overlap", "NotResting",
+__all__ = ["REACH", "ReachRegion", "GeometryError", "OutOfReach", "OffTable", "Overlap", "NotResting",
            "arms_reaching", "can_reach", "bin_reachable_by", "resting_z", "validate_geometry",
            "BIN_SIZE", "BIN_WALL_HEIGHT"]

@@ -122,15 +122,14 @@ def default_table_position(world: World, cube: str, arm: str,
     bins = world.bins
     z = obj.size / 2
     region = REACH[arm]
-    if (_free(start, obstacles, bins, clearance) and region.x[0] <= start[0] <= region.x[1]
-            and region.y[0] <= start[1] <= region.y[1]):
+    if _free(start, obstacles, bins, clearance) and region.contains((start[0], start[1], z)):
         return (start[0], start[1], z)
     side = 1 if arm == "left" else -1
     cands = []
     for i in range(int(region.x[0] / GRID) - 1, int(region.x[1] / GRID) + 2):
         for j in range(1, int(max(abs(region.y[0]), abs(region.y[1])) / GRID) + 2):
             p = (round(i * GRID, 6), round(side * j * GRID, 6))
-            if not (region.x[0] <= p[0] <= region.x[1] and region.y[0] <= p[1] <= region.y[1]):
+            if not region.contains((p[0], p[1], z)):
                 continue
             if _free(p, obstacles, bins, clearance):
                 d = math.hypot(p[0] - start[0], p[1] - start[1])

@@ -291,8 +291,8 @@ def pick(ctx: SkillContext, arm: str, cube: str, cfg: SkillConfig) -> Steps:
         return out.fail("target_blocked", f"{top} is on top of {cube}")
     pos_w = ctx.cube_world(cube)
     if not can_reach(arm, pos_w, margin=0.02):
-        return out.fail("unreachable", f"{cube} at ({pos_w[0]:.2f}, {pos_w[1]:.2f}) is outside the {arm} arm's "
-                                       f"reach (x {REACH[arm].x}, y {REACH[arm].y})")
+        return out.fail("unreachable", f"{cube} at ({pos_w[0]:.2f}, {pos_w[1]:.2f}) is outside the reach of the "
+                                       f"{REACH[arm].describe()}")
     attempts = 0
     while True:
         p_cube, _ = ctx.cube_pose(cube)
@@ -376,8 +376,8 @@ def _place(ctx: SkillContext, arm: str, cube: str, p_cube: np.ndarray, kind: str
     assert held is not None
     pos_w = from_sim(p_cube)
     if not can_reach(arm, pos_w, margin=0.02):
-        return out.fail("unreachable", f"({pos_w[0]:.2f}, {pos_w[1]:.2f}, {pos_w[2]:.2f}) is outside the {arm} "
-                                       f"arm's reach (x {REACH[arm].x}, y {REACH[arm].y})")
+        return out.fail("unreachable", f"({pos_w[0]:.2f}, {pos_w[1]:.2f}, {pos_w[2]:.2f}) is outside the reach "
+                                       f"of the {REACH[arm].describe()}")
     yaws = _place_yaws(ctx, arm, held, cube_yaw_target)
     cube_geoms = list(ctx.index.cube_geoms[cube])
     allowed_pairs = [(c, g) for c in cube_geoms for g in allowed_geoms]
