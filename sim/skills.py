@@ -67,6 +67,9 @@ FAILURES = ("planning_failed", "planning_timeout", "ik_failed", "unreachable", "
 #: Grip site above the cube centre at the grasp [m]: the pads then span the upper 2.8 cm of a
 #: 4 cm cube and the fingertips stay 8 mm above the table.
 GRASP_DZ = 0.002
+#: Lowest grip site above the cube's support at a grasp [m]: the fingertips reach 14 mm
+#: below the site, so this keeps them 8 mm off the table for any cube size.
+MIN_GRASP_HEIGHT = 0.022
 #: Height of the approach above a grasp or release pose [m].
 APPROACH = 0.10
 #: Gap between a placed cube's bottom and its support at release [m].
@@ -296,7 +299,9 @@ def pick(ctx: SkillContext, arm: str, cube: str, cfg: SkillConfig) -> Steps:
     attempts = 0
     while True:
         p_cube, _ = ctx.cube_pose(cube)
-        p_grasp = p_cube + np.array([0.0, 0.0, GRASP_DZ])
+        size = ctx.index.cube_size[cube]
+        bottom = p_cube[2] - size / 2
+        p_grasp = p_cube + np.array([0.0, 0.0, max(GRASP_DZ, bottom + MIN_GRASP_HEIGHT - p_cube[2])])
         finger_pairs = [(f, g) for f in ctx.index.arms[arm].geom_ids for g in ctx.index.cube_geoms[cube]]
         yaws = grasp_yaws(ctx.cube_yaw(cube), NOMINAL_YAW[arm])
         app, failure, detail = _approach(ctx, arm, p_grasp, yaws, out, None, finger_pairs, [])
