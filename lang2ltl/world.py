@@ -353,19 +353,16 @@ def validate_world(world: World, source: str = "<world>") -> None:
 
 
 # --------------------------------------------------------------------------- reach
-#: Where each arm can pick and place, as x (away from the robot) and y (left) bounds in
-#: meters on the table top. Each arm reaches the whole cube workspace (|y| <= 0.32),
-#: across the centre line, and the bin on its own side; the simulator uses the same numbers.
-ARM_REACH: dict[str, tuple[tuple[float, float], tuple[float, float]]] = {
-    "left": ((-0.25, 0.10), (-0.32, 0.55)),
-    "right": ((-0.25, 0.10), (-0.55, 0.32)),
-}
-
-
 def arm_reaches(arm: str, position: Sequence[float]) -> bool:
-    """Whether ``arm`` can reach the table-top point ``position`` (x, y[, z])."""
-    (x0, x1), (y0, y1) = ARM_REACH[arm]
-    return x0 <= position[0] <= x1 and y0 <= position[1] <= y1
+    """Whether ``arm`` can pick or place a cube centred at ``position`` (x, y, z).
+
+    The reachable region is the simulator's measured one (``sim.geometry.REACH``,
+    documented in the README): each arm reaches its own side of the table and a
+    few centimetres across the centre line.
+    """
+    from sim.geometry import REACH  # pure geometry, no MuJoCo
+    p = (position[0], position[1], position[2] if len(position) > 2 else CUBE_SIZE / 2)
+    return REACH[arm].contains(p)
 
 
 # --------------------------------------------------------------------------- spatial facts

@@ -6,11 +6,15 @@ from lang2ltl.symbols import parse_symbol
 from lang2ltl.task import BadInstruction, HandoverNeeded, MissingObject, build_task
 from lang2ltl.world import parse_world
 
+# Each arm reaches its own half of the table (and a strip along the centre line): reds and the
+# arriving green cube are on the left, blues on the right, y1 on the centre strip.
 SORT = parse_world({"objects": [
     {"id": "r1", "type": "cube", "color": "red", "position": [0.0, 0.20, 0.02]},
-    {"id": "r2", "type": "cube", "color": "red", "position": [-0.1, -0.25, 0.02]},
+    {"id": "r2", "type": "cube", "color": "red", "position": [-0.12, 0.30, 0.02]},
     {"id": "b1", "type": "cube", "color": "blue", "position": [0.05, -0.15, 0.02]},
-    {"id": "g1", "type": "cube", "color": "green", "position": [-0.15, 0.28, 0.02], "arrives_at_ms": 3000},
+    {"id": "b2", "type": "cube", "color": "blue", "position": [-0.15, -0.25, 0.02]},
+    {"id": "y1", "type": "cube", "color": "yellow", "position": [-0.16, 0.0, 0.02]},
+    {"id": "g1", "type": "cube", "color": "green", "position": [-0.18, 0.12, 0.02], "arrives_at_ms": 3000},
     {"id": "left_bin", "type": "bin", "position": [-0.10, 0.45, 0.0]},
     {"id": "right_bin", "type": "bin", "position": [-0.10, -0.45, 0.0]},
 ]})
@@ -25,17 +29,16 @@ def task(world, *roots, texts=None):
 def test_sets_resolve_to_present_cubes_and_reactive_rules_add_arrivals():
     t = task(SORT, ["place(all(colour=red), in(left_bin))"])
     assert sorted(g.cube for g in t.goals) == ["r1", "r2"]
-    t = task(SORT, ["whenever(place(all(type=cube), in(left_bin)))"])
+    t = task(SORT, ["whenever(place(all(colour=green), in(left_bin)))"], ["whenever(place(all(colour=red), on(table)))"])
     goals = {g.cube: g for g in t.goals}
-    assert set(goals) == {"r1", "r2", "b1", "g1"} and goals["g1"].conditional and not goals["r1"].conditional
+    assert set(goals) == {"r1", "r2", "g1"} and goals["g1"].conditional and not goals["r1"].conditional
 
 
 def test_arm_defaults_to_the_destination_side_and_continues_a_hold():
-    t = task(SORT, ["place(r2, in(left_bin))"])
-    (g,) = t.goals
-    assert g.arm == "left" or g.arm == "right"
-    t = task(SORT, ["place(b1, in(right_bin))"])
-    assert t.goals[0].arm == "right"
+    t = task(SORT, ["place(y1, in(left_bin))"], ["place(b1, in(right_bin))"])
+    assert [g.arm for g in t.goals] == ["left", "right"]
+    t = task(SORT, ["place(y1, on(b2))"])
+    assert t.goals[0].arm == "right"  # y1 on the centre strip: both reach it, only the right arm reaches b2
     t = task(SORT, ["pick(object=b1, arm=right)"], ["place(b1, in(right_bin))"])
     assert [g.arm for g in t.goals] == ["right", "right"]
     assert t.goals[1].after == ("g0",) and not t.goals[0].persistent and t.goals[1].persistent
@@ -63,13 +66,13 @@ def test_sequence_orders_within_a_sentence():
 
 
 def test_later_goals_on_the_same_cube_make_earlier_ones_transient():
-    t = task(SORT, ["place(r1, in(left_bin))"], ["place(r1, on(b1))"])
+    t = task(SORT, ["place(r1, in(left_bin))"], ["place(r1, on(r2))"])
     assert [g.persistent for g in t.goals] == [False, True] and t.goals[1].after == ("g0",)
 
 
 def test_several_cubes_on_one_cube_make_a_tower_and_stack_keeps_existing_stacks():
-    t = task(SORT, ["place(all(colour=red), on(b1))"])
-    assert [(g.cube, g.target) for g in t.goals] == [("r1", "b1"), ("r2", "r1")]
+    t = task(SORT, ["place(all(colour=red), on(y1))"])
+    assert [(g.cube, g.target) for g in t.goals] == [("r2", "y1"), ("r1", "r2")]
     stacked = parse_world({"objects": [
         {"id": "r1", "type": "cube", "color": "red", "position": [0.0, 0.2, 0.02]},
         {"id": "g1", "type": "cube", "color": "green", "position": [0.0, 0.2, 0.06], "on": "r1"},
@@ -88,14 +91,14 @@ def test_unstack_moves_the_cube_and_everything_above_it():
 
 
 def test_sort_sends_each_colour_to_the_bin_on_its_side():
-    t = task(SORT, ["sort(all(type=cube))"])
-    assert {g.cube: g.target for g in t.goals} == {"r1": "left_bin", "r2": "left_bin", "b1": "right_bin"} or \
-        {g.cube: g.target for g in t.goals} == {"r1": "right_bin", "r2": "right_bin", "b1": "left_bin"}
+    t = task(SORT, ["sort(all(type=cube, except=y1))"])
+    assert {g.cube: g.target for g in t.goals} == {"r1": "left_bin", "r2": "left_bin", "b1": "right_bin",
+                                                   "b2": "right_bin"}
 
 
 def test_rest_means_cubes_no_earlier_instruction_mentioned():
-    t = task(SORT, ["place(r1, in(left_bin))"], ["place(rest(type=cube), in(right_bin))"])
-    assert sorted(g.cube for g in t.goals[1:]) == ["b1", "r2"]
+    t = task(SORT, ["place(all(colour=red), in(left_bin))"], ["place(rest(type=cube), in(right_bin))"])
+    assert sorted(g.cube for g in t.goals[2:]) == ["b1", "b2", "y1"]
 
 
 def test_never_and_until_become_rules():

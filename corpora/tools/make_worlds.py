@@ -141,7 +141,7 @@ def build(s, rng):
     for i in order:
         for _ in range(20000):
             if i in s["centre"]:
-                x, y = rng.uniform(-0.12, 0.04), rng.uniform(-0.025, 0.025)
+                x, y = rng.uniform(-0.22, -0.12), rng.uniform(-0.02, 0.02)
             else:
                 x = rng.uniform(*X_RANGE)
                 y = sides[i] * rng.uniform(*Y_ABS)

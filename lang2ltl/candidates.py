@@ -1,0 +1,661 @@
+"""Candidate symbols for a phrase, each with its symbol-side features.
+
+One correspondence variable per (phrase, candidate symbol). The candidates of
+a phrase are its *base* symbols (objects, sets and missing descriptions for
+noun phrases; relations and regions for prepositional phrases; markers and
+``cancel`` for small phrases) plus symbols *composed* from what its
+descendants were grounded to: ``in(X)`` from a child's bin, ``all(colour=red,
+except=X)``, ``place(object=X, region=R, arm=A)``, ``never(...)``,
+``sequence(first=..., then=...)``, ``correct(...)``. This is the distributed
+correspondence graph: a parent's space is built from its children's
+groundings, so it stays small.
+
+The features here describe the candidate *in context*: its kind and
+attributes, spatial facts of the world (ranks along x and y, top of a stack,
+in a bin), agreement with the descendants' groundings (satisfies the child's
+relation, is the child's object), the discourse context (mentioned one
+sentence ago), the text positions of its arguments, and learned-lexicon
+matches between the phrase's words and the words associated with the
+candidate's properties. :mod:`lang2ltl.model` crosses them with the phrase's
+linguistic features.
+"""
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Iterable, Sequence
+
+from .discourse import Context
+from .lexicon import Lexicon
+from .spatial import satisfies
+from .symbols import (ACTION, ARM, OBJECT, REGION, RELATION, SET, TEMPORAL, Symbol, SymbolSpace, arm as arm_sym,
+                      region as region_sym)
+from .world import COLOURS, TABLE, World
+
+_REF_RELATIONS = ("near", "next_to", "closest", "left_of", "right_of", "in_front_of", "behind", "under")
+_ATOM_RELATIONS = ("left", "right", "front", "back", "middle", "leftmost", "rightmost", "top", "bottom")
+_MARKERS = ("then", "first", "before", "finally")
+_ACTIONS = ("pick", "place", "stack", "unstack", "sort")
+_WRAPPERS = ("never", "whenever", "repeat")
+#: How many of a phrase's best composed actions get wrapped (never/whenever/sequence...).
+TOP_ACTIONS = 4
+_REL_ORDER = ("syn", "kind_of", "similar", "has_kind", "thesaurus", "typo", "cousin")
+
+
+@dataclass(frozen=True)
+class Source:
+    """A symbol some descendant phrase was grounded to."""
+
+    symbol: Symbol
+    phrase: str
+    depth: int
+    ptype: str
+    dep: str
+    span: tuple[int, int]
+
+
+@dataclass
+class Candidate:
+    symbol: Symbol
+    feats: set[str] = field(default_factory=set)
+    sources: dict[str, Source] = field(default_factory=dict)
+
+
+# --------------------------------------------------------------------------- world facts
+class WorldFeatures:
+    """Per-world cache: symbol space and static spatial features of every object."""
+
+    def __init__(self, world: World):
+        self.world = world
+        self.space = SymbolSpace(world)
+
+    @cached_property
+    def object_feats(self) -> dict[str, tuple[str, ...]]:
+        w, f = self.world, self.world.facts
+        out = {}
+        present = [o for o in w.objects if o.arrives_at_ms is None]
+        for o in w.objects:
+            feats = [f"ot={o.type}"]
+            if o.color:
+                feats.append(f"oc={o.color}")
+            if o.arrives_at_ms is not None:
+                feats.append("sp:arriving")
+                out[o.id] = tuple(feats)
+                continue
+            same_t = [x.id for x in present if x.type == o.type]
+            same_c = [x.id for x in present if x.type == o.type and x.color == o.color]
+            for tag, among in (("t", same_t), ("c", same_c)):
+                if len(among) < 2:
+                    feats.append(f"sp:only_{tag}")
+                    continue
+                for d in ("left", "right", "front", "back"):
+                    if f.extreme(among, d) == o.id:
+                        feats.append(f"sp:{d}most_{tag}")
+                    elif f.rank(o.id, among, d) == 1 and len(among) >= 3:
+                        feats.append(f"sp:{d}second_{tag}")
+                if f.middle(among) == o.id:
+                    feats.append(f"sp:middle_{tag}")
+            if o.is_cube:
+                feats.append(f"sp:side_{f.side(o.id)}")
+                sup = o.support
+                if sup == TABLE:
+                    feats.append("sp:on_table")
+                elif sup.startswith("held:"):
+                    feats.append("sp:held")
+                elif w.get(sup).is_bin:
+                    feats.append("sp:in_bin")
+                else:
+                    feats.append("sp:on_cube")
+                if not sup.startswith("held:"):
+                    if f.above(o.id):
+                        feats.append("sp:has_above")
+                    st = f.stack(o.id)
+                    if len(st) > 1:
+                        feats.append("sp:top" if st[-1] == o.id else "sp:bottom" if st[0] == o.id else "sp:mid_stack")
+            else:
+                feats.append(f"sp:bin_{f.side(o.id)}")
+            out[o.id] = tuple(feats)
+        return out
+
+    @cached_property
+    def present_cubes(self) -> list[str]:
+        return [c.id for c in self.world.present_cubes]
+
+    def set_size(self, sym: Symbol) -> int:
+        ids = [c for c in self.present_cubes if _set_member(self.world, c, sym)]
+        return len(ids)
+
+
+def _set_member(world: World, cube: str, sym: Symbol) -> bool:
+    o = world.get(cube)
+    colour = sym.get("colour")
+    if colour is not None and o.color != colour:
+        return False
+    rel = sym.get("rel")
+    if isinstance(rel, Symbol):
+        among = [c.id for c in world.present_cubes if colour is None or c.color == colour]
+        if not satisfies(world, cube, rel, among):
+            return False
+    exc = sym.get("except")
+    if isinstance(exc, Symbol):
+        if exc.kind == "object" and exc.id == cube:
+            return False
+        if exc.group == SET and _set_member(world, cube, exc):
+            return False
+    return True
+
+
+# --------------------------------------------------------------------------- lexical matching
+def lexical_properties(sym: Symbol) -> list[str]:
+    """The properties of a symbol that words can express (matched against learned anchors)."""
+    k = sym.kind
+    props = [f"k={k}"]
+    if k == "object":
+        return props
+    if k in ("all", "rest", "missing"):
+        if sym.get("colour"):
+            props.append(f"oc={sym.get('colour')}")
+        if sym.get("type"):
+            props.append(f"ot={sym.get('type')}")
+    if k == "arm":
+        props.append(f"arm={sym.get('arm')}")
+    if sym.group == ACTION and sym.get("arm"):
+        props.append(f"arm={sym.get('arm')}")
+    if k in _WRAPPERS + ("until",):
+        inner = sym.get("rule")
+        if isinstance(inner, Symbol):
+            props.append(f"k={inner.kind}")
+    return props
+
+
+class PhraseLexicon:
+    """For one phrase: which learned properties its words match, and how (cached per word)."""
+
+    def __init__(self, words: Sequence[str], anchors: dict[str, frozenset[str]], lexicon: Lexicon | None,
+                 cache: dict):
+        self.words = [w for w in words if w.isalpha()]
+        self.anchors = anchors
+        self.lexicon = lexicon
+        self.cache = cache
+
+    def features(self, prop: str) -> list[str]:
+        anchors = self.anchors.get(prop)
+        if not anchors or not self.words:
+            return []
+        family = prop.split("=")[0]
+        out = []
+        best = None
+        for w in self.words:
+            if w in anchors:
+                out.append(f"lx:exact:{family}")
+                continue
+            if self.lexicon is None:
+                continue
+            key = (w, prop)
+            rel = self.cache.get(key, 0)
+            if rel == 0:
+                rel = None
+                for a in anchors:
+                    r = self.lexicon.relation(w, a)
+                    if r is not None and (rel is None or _REL_ORDER.index(r) < _REL_ORDER.index(rel)):
+                        rel = r
+                self.cache[key] = rel
+            if rel is not None and (best is None or _REL_ORDER.index(rel) < _REL_ORDER.index(best)):
+                best = rel
+        if best is not None:
+            out += [f"lx:{best}:{family}", f"lx:{best}"]
+        return out
+
+
+# --------------------------------------------------------------------------- generation
+class Generator:
+    """Builds the candidates of one phrase."""
+
+    def __init__(self, wf: WorldFeatures, ctx: Context, plex: PhraseLexicon, ptype: str, span: tuple[int, int],
+                 desc: Sequence[Source], admissible: "Admissible | None" = None):
+        self.wf = wf
+        self.world = wf.world
+        self.ctx = ctx
+        self.plex = plex
+        self.ptype = ptype
+        self.span = span
+        self.desc = list(desc)
+        self.adm = admissible
+        self.out: dict[Symbol, Candidate] = {}
+        self.recent = {}
+        for d, s in ctx.recent_entities():
+            for sub in s.walk():
+                if sub not in self.recent or d < self.recent[sub]:
+                    self.recent[sub] = d
+        last = ctx.instructions[-1].symbol if ctx.instructions else None
+        self.last_object = _first_arg(last, "object") if last is not None else None
+        self.last_region = _first_arg(last, "region") if last is not None else None
+        self.last_kind = _innermost_action(last).kind if last is not None and _innermost_action(last) else None
+
+    # -------------------------------------------------------------- bookkeeping
+    def add(self, sym: Symbol, feats: Iterable[str], sources: dict[str, Source] | None = None) -> Candidate:
+        c = self.out.get(sym)
+        if c is None:
+            c = Candidate(sym)
+            self.out[sym] = c
+            c.feats.add(f"k={sym.kind}")
+            c.feats.add(f"g={sym.group}")
+            for prop in lexical_properties(sym):
+                c.feats.update(self.plex.features(prop))
+        c.feats.update(feats)
+        if sources:
+            c.sources.update(sources)
+        return c
+
+    def of_group(self, *groups: str, max_depth: int = 99) -> list[Source]:
+        return [s for s in self.desc if s.symbol.group in groups and s.depth <= max_depth]
+
+    # -------------------------------------------------------------- entity features
+    def object_features(self, sym: Symbol) -> list[str]:
+        oid = sym.id
+        feats = list(self.wf.object_feats.get(oid, ()))
+        d = self.recent.get(sym)
+        if d is not None:
+            feats.append(f"c:d{min(d, 3)}")
+            if self.last_object is not None and sym in set(self.last_object.walk()):
+                feats.append("c:obj1")
+                if self.last_kind == "pick":
+                    feats.append("c:held1")
+            if self.last_region is not None and sym in set(self.last_region.walk()):
+                feats.append("c:tgt1")
+        else:
+            o = self.world.get(oid)
+            if any(isinstance(s, Symbol) and s.kind == "object" and dd == 1 and s.id in self.world
+                   and self.world.get(s.id).type == o.type and s.id != oid
+                   and self.world.get(s.id).color == o.color for s, dd in self.recent.items()):
+                feats.append("c:other1")
+            elif any(isinstance(s, Symbol) and s.kind == "object" and dd == 1 and s.id in self.world
+                     and self.world.get(s.id).type == o.type for s, dd in self.recent.items()):
+                feats.append("c:other1_t")
+        if self.world.get(oid).is_cube and not self.world.get(oid).arrives_at_ms:
+            colour = self.world.get(oid).color
+            same_c = [c.id for c in self.world.present_cubes if c.color == colour]
+        else:
+            same_c = None
+        for s in self.desc:
+            if s.symbol == sym:
+                feats.append(f"a:eq_d{min(s.depth, 2)}")
+                feats.append(f"a:eq_{s.ptype}")
+            elif s.symbol.group in (RELATION, REGION):
+                ref = s.symbol.get("ref")
+                if isinstance(ref, Symbol) and ref == sym:
+                    feats.append(f"a:isref:{s.symbol.kind}")
+                    continue
+                if s.depth > 2:
+                    continue
+                o = self.world.get(oid)
+                among_t = [x.id for x in self.world.objects if x.type == o.type and x.arrives_at_ms is None]
+                ok = satisfies(self.world, oid, s.symbol, among_t)
+                feats.append(f"a:{'sat' if ok else 'uns'}:{s.symbol.kind}")
+                if same_c is not None and len(same_c) > 1:
+                    okc = satisfies(self.world, oid, s.symbol, same_c)
+                    feats.append(f"a:{'satc' if okc else 'unsc'}:{s.symbol.kind}")
+            elif s.symbol.group == OBJECT and s.symbol.kind == "object" and s.depth <= 2:
+                feats.append("a:other_obj_below")
+        return feats
+
+    def set_features(self, sym: Symbol) -> list[str]:
+        feats = []
+        n = self.wf.set_size(sym)
+        feats.append(f"set:n{min(n, 3)}")
+        if sym.get("colour"):
+            feats.append(f"oc={sym.get('colour')}")
+            feats.append("set:colour")
+        if sym.get("type"):
+            feats.append(f"ot={sym.get('type')}")
+        rel = sym.get("rel")
+        if isinstance(rel, Symbol):
+            feats.append(f"set:rel={rel.kind}")
+            feats.append("set:rel_from_desc" if any(s.symbol == rel for s in self.desc) else "set:rel_free")
+        exc = sym.get("except")
+        if isinstance(exc, Symbol):
+            feats.append("set:except")
+            feats.append("set:exc_from_desc" if any(s.symbol == exc for s in self.desc) else "set:exc_free")
+        d = self.recent.get(sym)
+        if d is not None:
+            feats.append(f"c:set_d{min(d, 3)}")
+        if any(s.symbol == sym for s in self.desc):
+            feats.append("a:eq_set")
+        for s in self.desc:
+            if s.symbol.kind == "object" and s.depth <= 2 and not isinstance(exc, Symbol):
+                feats.append("set:desc_obj_unused")
+                break
+        return feats
+
+    # -------------------------------------------------------------- per phrase type
+    def generate(self) -> list[Candidate]:
+        t = self.ptype
+        self.lift()
+        if t in ("NP",):
+            self.entities()
+        elif t in ("PP", "ADJP"):
+            self.relations()
+            self.regions()
+            self.entities(only_desc=True)
+        elif t in ("ADVP", "PRT", "INTJ", "NEG"):
+            self.markers()
+            self.relations(atoms_only=True)
+        if t in ("VP", "S", "SBAR"):
+            self.instructions()
+        if t in ("VP", "S", "INTJ", "NP"):
+            self.discourse()
+        return list(self.out.values())
+
+    def lift(self) -> None:
+        """Every child grounding is a candidate of the parent (it may mean the same thing)."""
+        for s in self.desc:
+            if s.depth == 1 or (s.depth == 2 and s.symbol.group in (ACTION, TEMPORAL)):
+                feats = [f"lift:{s.ptype}", f"lift:d{s.depth}", f"lift:{s.symbol.group}"]
+                if s.symbol.kind == "object":
+                    feats += self.object_features(s.symbol)
+                elif s.symbol.group == SET:
+                    feats += self.set_features(s.symbol)
+                self.add(s.symbol, feats, {"lift": s})
+
+    def entities(self, only_desc: bool = False) -> None:
+        wf = self.wf
+        objs = [Symbol.obj(i) for i in self.world.ids] if not only_desc else \
+            [s.symbol for s in self.of_group(OBJECT) if s.symbol.kind == "object"]
+        for sym in objs:
+            if self.adm is not None and not self.adm.allows_object(self.world, sym.id):
+                continue
+            self.add(sym, self.object_features(sym))
+        if only_desc:
+            return
+        self.add(Symbol("table"), [])
+        for m in wf.space.missing:
+            if self.adm is not None and not self.adm.allows_colour(m.get("colour")):
+                continue
+            self.add(m, [f"oc={m.get('colour')}" if m.get("colour") else "oc=none", f"ot={m.get('type')}"])
+        for a in wf.space.arms:
+            self.add(a, [f"arm={a.get('arm')}"])
+        bases = [Symbol.make("all", type="cube")] + [Symbol.make("all", colour=c) for c in self.world.colours]
+        rels = [s for s in self.of_group(RELATION, REGION, max_depth=2)]
+        excs = [s for s in self.desc if s.symbol.group in (OBJECT, SET) and s.depth <= 2
+                and s.symbol.kind not in ("table", "missing")]
+        for base in bases:
+            if self.adm is not None and not self.adm.allows_colour(base.get("colour")):
+                continue
+            self.add(base, self.set_features(base))
+            for r in rels:
+                sym = base.replace(rel=r.symbol)
+                self.add(sym, self.set_features(sym), {"rel": r})
+            for e in excs:
+                if e.symbol == base:
+                    continue
+                sym = base.replace(except_=e.symbol)
+                self.add(sym, self.set_features(sym), {"except": e})
+            rest = Symbol("rest", base.args)
+            self.add(rest, ["k=rest"] + [f"oc={base.get('colour')}"] * bool(base.get("colour")))
+        for sym, d in self.recent.items():  # earlier groups: "them"
+            if sym.group == SET and sym not in self.out:
+                self.add(sym, self.set_features(sym))
+
+    def relations(self, atoms_only: bool = False) -> None:
+        for r in _ATOM_RELATIONS:
+            self.add(Symbol(r), [])
+        if atoms_only:
+            return
+        for s in self.of_group(OBJECT):
+            if s.symbol.kind not in ("object", "table"):
+                continue
+            for r in _REF_RELATIONS:
+                if s.symbol.kind == "table":
+                    continue
+                if self.adm is not None and not self.adm.allows_kind(r):
+                    continue
+                sym = Symbol(r, (("ref", s.symbol),))
+                self.add(sym, [f"r:ref_d{min(s.depth, 2)}", f"r:ref_{self.world.get(s.symbol.id).type}"],
+                         {"ref": s})
+
+    def regions(self) -> None:
+        self.add(region_sym("on", TABLE), ["r:table"])
+        for s in self.of_group(OBJECT):
+            sym = s.symbol
+            if sym.kind == "table":
+                self.add(region_sym("on", TABLE), [f"r:ref_d{min(s.depth, 2)}", "r:ref_table"], {"ref": s})
+                continue
+            if sym.kind != "object":
+                continue
+            o = self.world.get(sym.id)
+            kind = "in" if o.is_bin else "on"
+            self.add(region_sym(kind, o.id), [f"r:ref_d{min(s.depth, 2)}", f"r:ref_{o.type}"], {"ref": s})
+        for s in self.of_group(ARM):
+            self.add(s.symbol, [f"arm={s.symbol.get('arm')}", "a:arm_desc"], {"lift": s})
+
+    def markers(self) -> None:
+        for m in _MARKERS:
+            self.add(Symbol(m), [])
+        self.add(Symbol("cancel"), [])
+
+    def discourse(self) -> None:
+        self.add(Symbol("cancel"), ["ctx:has_instr" if self.ctx.instructions else "ctx:no_instr"])
+        if not self.ctx.instructions:
+            return
+        objs = [s for s in self.desc if s.symbol.group in (OBJECT, SET) and s.symbol.kind not in ("table",)]
+        regs = self.of_group(REGION)
+        arms = self.of_group(ARM)
+        opts_o = [None] + objs[:3]
+        opts_r = [None] + regs[:3]
+        opts_a = [None] + arms[:2]
+        for o, r, a in itertools.product(opts_o, opts_r, opts_a):
+            if o is None and r is None and a is None:
+                continue
+            sym = Symbol.make("correct", object=o.symbol if o else None, region=r.symbol if r else None,
+                              arm=a.symbol.get("arm") if a else None)
+            feats = ["cor:obj" if o else ("cor:omit_obj" if len(opts_o) > 1 else "cor:no_obj"),
+                     "cor:reg" if r else ("cor:omit_reg" if len(opts_r) > 1 else "cor:no_reg"),
+                     "cor:arm" if a else ("cor:omit_arm" if len(opts_a) > 1 else "cor:no_arm")]
+            if o is not None and o.symbol.kind == "object" and self.last_object is not None \
+                    and o.symbol in set(self.last_object.walk()):
+                feats.append("cor:same_obj")
+            if r is not None and self.last_region is not None and r.symbol == self.last_region:
+                feats.append("cor:same_reg")
+            self.add(sym, feats, {k: v for k, v in (("object", o), ("region", r), ("arm", a)) if v})
+
+    # -------------------------------------------------------------- instructions
+    def actions(self) -> list[Candidate]:
+        objs = [s for s in self.desc if s.symbol.group in (OBJECT, SET)
+                and s.symbol.kind not in ("table",) and (s.symbol.kind != "object"
+                                                         or self.world.get(s.symbol.id).is_cube)]
+        objs = objs[:6]
+        if not objs and self.last_object is not None:
+            objs = [Source(self.last_object, "ctx", 9, "CTX", "ctx", (-1, -1))]
+        regs = self.of_group(REGION)[:4]
+        arms = [s for s in self.of_group(ARM)][:2]
+        made: list[Candidate] = []
+        for kind in _ACTIONS:
+            if self.adm is not None and not self.adm.allows_kind(kind):
+                continue
+            for o in objs:
+                arm_opts = [None] + arms
+                reg_opts: list[Source | None] = [None]
+                if kind == "place":
+                    reg_opts = list(regs)
+                elif kind == "stack":
+                    reg_opts = [None] + [r for r in regs if r.symbol.kind == "on"]
+                for r, a in itertools.product(reg_opts, arm_opts):
+                    if kind == "place" and r is None:
+                        continue
+                    if r is not None and isinstance(r.symbol.get("ref"), Symbol) and r.symbol["ref"] == o.symbol:
+                        continue
+                    sym = Symbol.make(kind, object=o.symbol, region=r.symbol if r else None,
+                                      arm=a.symbol.get("arm") if a else None)
+                    made.append(self.add(sym, self.action_features(kind, o, r, a, objs, regs, arms),
+                                         {k: v for k, v in (("object", o), ("region", r), ("arm", a)) if v}))
+        return made
+
+    def action_features(self, kind, o: Source, r: Source | None, a: Source | None, objs, regs, arms) -> list[str]:
+        f = [f"act:o_{o.symbol.group}", f"act:o_d{min(o.depth, 3)}", f"act:o_{o.ptype}", f"act:o_dep_{o.dep}",
+             f"act:{kind}:o_{o.symbol.group}"]
+        if o.symbol.kind == "object" and o.symbol.id in self.world:
+            f += [f"act:o_{x}" for x in self.wf.object_feats[o.symbol.id] if x.startswith("sp:") and
+                  x in ("sp:on_table", "sp:in_bin", "sp:on_cube", "sp:held", "sp:has_above", "sp:arriving")]
+        if r is not None:
+            ref = r.symbol.get("ref")
+            f += [f"act:r_{r.symbol.kind}", f"act:r_d{min(r.depth, 3)}", f"act:{kind}:r_{r.symbol.kind}"]
+            if ref is not None and ref.kind == "object" and self.world.get(ref.id).is_bin:
+                f.append(f"act:{kind}:r_bin")
+            if o.span[1] <= r.span[0]:
+                f.append("act:o_before_r")
+                between = [x for x in objs if x is not o and o.span[1] <= x.span[0] and x.span[1] <= r.span[0]
+                           and x.symbol.kind != "table"]
+                if not between:
+                    f.append("act:o_adjacent_r")
+            else:
+                f.append("act:o_after_r")
+            closer = [x for x in objs if x is not o and x.span[1] <= r.span[0] and x.span[0] > o.span[1]]
+            if closer:
+                f.append("act:other_obj_closer_to_r")
+        elif regs:
+            f.append(f"act:{kind}:r_unused")
+        if a is not None:
+            f.append(f"act:arm_d{min(a.depth, 3)}")
+            f.append(f"act:{kind}:arm")
+        elif arms:
+            f.append("act:arm_unused")
+        if len(objs) > 1:
+            f.append("act:several_objs")
+        if o.phrase == "ctx":
+            f.append("act:o_ctx")
+        return f
+
+    def instructions(self) -> None:
+        made = self.actions()
+        lifted = [s for s in self.desc if s.symbol.kind in ("pick", "place", "stack", "unstack", "sort",
+                                                             "sequence", "never", "whenever", "repeat", "until")]
+        states = [s for s in self.desc if s.symbol.kind == "state"]
+        senses = [s for s in self.desc if s.symbol.kind == "sense"]
+        arms = self.of_group(ARM)
+        # Rank own actions by a cheap prior (their feature count says how well they are supported),
+        # keeping the top few for wrapping; the model scores all of them.
+        own = sorted(made, key=lambda c: (-_support(c), str(c.symbol)))[:TOP_ACTIONS]
+        inner = [(c.symbol, "own", None) for c in own] + [(s.symbol, "lift", s) for s in lifted
+                                                          if s.symbol.group == ACTION]
+        for sym, how, src in inner:
+            for w in _WRAPPERS:
+                if self.adm is not None and not self.adm.allows_kind(w):
+                    continue
+                feats = [f"wrap:{w}", f"wrap:{how}", f"wrap:{w}:{sym.kind}"]
+                if senses and w == "whenever":
+                    feats.append("wrap:whenever_sense")
+                if senses and any(s.symbol.get("object") == sym.get("object") for s in senses):
+                    feats.append("wrap:sense_same_obj")
+                self.add(Symbol(w, (("rule", sym),)), feats)
+            for st in states:
+                self.add(Symbol("until", (("rule", Symbol("never", (("rule", sym),))), ("state", st.symbol))),
+                         ["until:never", f"until:{how}"])
+                self.add(Symbol("until", (("rule", sym), ("state", st.symbol))), ["until:plain", f"until:{how}"])
+        for a in arms:
+            self.add(Symbol("never", (("rule", a.symbol),)), ["wrap:never_arm"])
+        # sequences between own actions and lifted instructions (conjoined VPs, before/after clauses)
+        firsts = [(c.symbol, "own", None) for c in own] + [(s.symbol, "lift", s) for s in lifted]
+        for (x, hx, sx), (y, hy, sy) in itertools.permutations(firsts, 2):
+            if x == y or (hx == "own" and hy == "own"):
+                continue
+            feats = [f"seq:{hx}_{hy}"]
+            if sx is not None and sy is not None:
+                feats.append("seq:text_order" if sx.span[0] < sy.span[0] else "seq:text_reversed")
+            elif sy is not None:
+                feats.append(f"seq:then_{sy.ptype}")
+            elif sx is not None:
+                feats.append(f"seq:first_{sx.ptype}")
+            if _first_arg(x, "object") is not None and _first_arg(x, "object") == _first_arg(y, "object"):
+                feats.append("seq:same_obj")
+            self.add(Symbol("sequence", (("first", x), ("then", y))), feats)
+        # triggers and states for subordinate clauses
+        for s in self.desc:
+            if s.symbol.group in (OBJECT, SET) and s.symbol.kind not in ("table",) and s.depth <= 2:
+                if s.symbol.kind == "object" and not self.world.get(s.symbol.id).is_cube:
+                    continue
+                self.add(Symbol("sense", (("object", s.symbol),)), [f"sense:{s.symbol.group}", f"sense:d{s.depth}"])
+                for r in self.of_group(REGION, max_depth=3):
+                    self.add(Symbol("state", (("object", s.symbol), ("region", r.symbol))),
+                             ["state:o_before_r" if s.span[1] <= r.span[0] else "state:o_after_r"])
+        for m in _MARKERS:
+            if any(s.symbol.kind == m for s in self.desc):
+                self.add(Symbol(m), ["marker:desc"])
+
+
+def _support(c: Candidate) -> int:
+    good = ("act:o_adjacent_r", "act:o_before_r", "act:o_d1", "act:r_d1", "act:arm_d1", "lx:exact:k")
+    bad = ("act:arm_unused", "act:other_obj_closer_to_r", "act:o_ctx")
+    return sum(1 for f in c.feats if f in good) - sum(1 for f in c.feats if f in bad) - \
+        sum(1 for f in c.feats if f.endswith(":r_unused"))
+
+
+def _first_arg(sym: Symbol | None, name: str) -> Symbol | None:
+    if sym is None:
+        return None
+    if sym.kind == "sequence":
+        return _first_arg(sym.get("then"), name)
+    if sym.kind in ("never", "whenever", "repeat", "until"):
+        return _first_arg(sym.get("rule"), name)
+    v = sym.get(name)
+    return v if isinstance(v, Symbol) else None
+
+
+def _innermost_action(sym: Symbol | None) -> Symbol | None:
+    if sym is None:
+        return None
+    if sym.kind == "sequence":
+        return _innermost_action(sym.get("then"))
+    if sym.kind in ("never", "whenever", "repeat", "until"):
+        return _innermost_action(sym.get("rule"))
+    return sym if sym.group == ACTION else None
+
+
+# --------------------------------------------------------------------------- HDCG pruning
+@dataclass(frozen=True)
+class Admissible:
+    """What the first (rule-symbol) pass admits for a phrase: colours, types, kinds.
+
+    ``None`` for a family means no restriction (the first pass was not confident).
+    """
+
+    colours: frozenset[str] | None = None
+    types: frozenset[str] | None = None
+    kinds: frozenset[str] | None = None
+
+    def allows_colour(self, colour: str | None) -> bool:
+        return self.colours is None or colour is None or colour in self.colours
+
+    def allows_kind(self, kind: str) -> bool:
+        return self.kinds is None or kind in self.kinds
+
+    def allows_object(self, world: World, oid: str) -> bool:
+        o = world.get(oid)
+        if self.types is not None and o.type not in self.types:
+            return False
+        return self.colours is None or o.color is None or o.color in self.colours
+
+
+#: Rule symbols of the first HDCG pass: properties that words express directly.
+RULE_FAMILIES = {
+    "colour": tuple(f"oc={c}" for c in COLOURS),
+    "type": ("ot=cube", "ot=bin"),
+    "kind": tuple(f"k={k}" for k in _ACTIONS + _WRAPPERS + ("until", "sequence") + _REF_RELATIONS),
+}
+
+
+def rule_symbols(sym: Symbol, world: World) -> set[str]:
+    """The rule symbols a (gold) grounding uses: its colours, types and kinds, nested ones included."""
+    out = set()
+    for sub in sym.walk():
+        out.add(f"k={sub.kind}")
+        if sub.kind == "object" and sub.id in world:
+            o = world.get(sub.id)
+            out.add(f"ot={o.type}")
+            if o.color:
+                out.add(f"oc={o.color}")
+        for key in ("colour", "type"):
+            v = sub.get(key)
+            if isinstance(v, str):
+                out.add(f"{'oc' if key == 'colour' else 'ot'}={v}")
+    return out

@@ -1,0 +1,76 @@
+"""Linguistic features of a phrase: the lambda side of each correspondence factor.
+
+A factor scores a (phrase, candidate) pair as the sum of weights over the
+cross product of the phrase's linguistic features (here) and the candidate's
+symbol-side features (:mod:`lang2ltl.candidates`). Linguistic features are
+word, lemma and POS of the phrase's own tokens, its head, its type and
+dependency label, its children's types, the words of small children (``then``,
+``don't``, ``up``) and the marker word of subordinate clauses, plus the
+WordNet supersense of content words, which carries meaning to words never
+seen in training. A ``bias`` feature makes every symbol-side feature a
+feature on its own.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .lexicon import Lexicon
+from .parse import Phrase, Sentence
+
+_SMALL = ("ADVP", "NEG", "PRT", "INTJ")
+_CONTENT_POS = {"NOUN", "PROPN", "VERB", "ADJ", "ADV", "NUM", "ADP", "PRON", "DET", "INTJ", "PART", "SCONJ", "CCONJ"}
+STOP = frozenset({"the", "a", "an", "please", "um", "uh", "ok", "okay", "so", "just", "now", "robot", "could",
+                  "would", "can", "will", "you", "i", "me", "we", "kindly", "and", ","})
+
+
+@dataclass(frozen=True)
+class PhraseView:
+    """What features need from one phrase of a parsed sentence."""
+
+    id: str
+    type: str
+    span: tuple[int, int]
+    head_dep: str
+    words: tuple[str, ...]        # lowercased own words, no punctuation
+    lemmas: tuple[str, ...]
+    ling: tuple[str, ...]         # linguistic feature strings
+
+    @property
+    def content_words(self) -> tuple[str, ...]:
+        return tuple(dict.fromkeys(w for w in self.lemmas + self.words if w not in STOP))
+
+
+def phrase_views(sent: Sentence, lexicon: Lexicon | None, first_sentence: bool) -> dict[str, PhraseView]:
+    """Views of every phrase of ``sent``, with their linguistic features."""
+    out = {}
+    toks = sent.tokens
+    for p in sent.phrases:
+        own = [toks[i] for i in p.words if toks[i].pos != "PUNCT" and toks[i].text.strip()]
+        head = toks[p.head]
+        feats = ["bias", f"t={p.type}", f"dep={head.dep}", f"h={head.lemma}", f"hp={head.pos}"]
+        if p.parent is None:
+            feats.append("root")
+            if first_sentence:
+                feats.append("sent0")
+        for t in own:
+            feats.append(f"w={t.lower}")
+            feats.append(f"l={t.lemma}")
+            feats.append(f"p={t.pos}")
+            if lexicon is not None and t.pos in ("NOUN", "VERB", "ADJ", "ADV", "PROPN"):
+                ss = lexicon.supersense(t.lemma, t.pos)
+                if ss:
+                    feats.append(f"ss={ss}")
+        if head.tag in ("NNS", "NNPS"):
+            feats.append("num=pl")
+        if own and own[0].i == sent.tokens[0].i:
+            feats.append("first_in_sentence")
+        for c in sent.children(p):
+            feats.append(f"ct={c.type}")
+            ctoks = [toks[i] for i in c.tokens if toks[i].pos != "PUNCT"]
+            if c.type in _SMALL:
+                feats += [f"cw={t.lemma}" for t in ctoks]
+            if c.type in ("SBAR", "PP") and ctoks:
+                feats.append(f"c1_{c.type}={ctoks[0].lemma}")
+        out[p.id] = PhraseView(p.id, p.type, p.span, head.dep, tuple(t.lower for t in own),
+                               tuple(t.lemma for t in own), tuple(dict.fromkeys(feats)))
+    return out

@@ -1,0 +1,204 @@
+"""The log-linear correspondence model: weights, scoring, the training objective, and the model file.
+
+Each correspondence variable phi for (phrase, candidate) has
+
+    p(phi = 1 | phrase, candidate, children, context, world) = sigmoid(sum_{l in L, q in Q} W[l, q])
+
+where L are the phrase's linguistic features and Q the candidate's symbol-side
+features (both binary): a log-linear model over the cross product, with one
+weight per (l, q) pair. Scoring a phrase costs one row sum ``m = W[L].sum(0)``
+and then one gather per candidate, so no per-feature objects exist in the
+inner loop.
+
+Training maximizes the L2-regularized conditional log-likelihood of the true
+and false correspondences with L-BFGS (:mod:`lang2ltl.train`); the objective
+and its gradient are computed in bulk with sparse matrices, grouping the
+candidates of each phrase so that ``L @ W`` is formed once per phrase.
+
+The model file is JSON (README, "Model file"): feature vocabularies, the
+nonzero weights as index triplets, the learned lexical anchors, and metadata.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+import scipy.sparse as sp
+
+from .errors import BadInput
+
+FORMAT = "lang2ltl-dcg-model"
+VERSION = 1
+
+
+@dataclass
+class Model:
+    """Weights over (linguistic feature, symbol feature) pairs, plus the learned lexicon anchors."""
+
+    ling: dict[str, int]
+    sym: dict[str, int]
+    W: np.ndarray
+    anchors: dict[str, frozenset[str]] = field(default_factory=dict)
+    rule_W: np.ndarray | None = None
+    rule_sym: dict[str, int] = field(default_factory=dict)
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    @classmethod
+    def empty(cls) -> "Model":
+        return cls({"bias": 0}, {}, np.zeros((1, 0)))
+
+    def zeroed(self) -> "Model":
+        """The same feature space with all weights zero (the untrained baseline)."""
+        return Model(self.ling, self.sym, np.zeros_like(self.W), self.anchors,
+                     None if self.rule_W is None else np.zeros_like(self.rule_W), self.rule_sym, dict(self.meta))
+
+    # -------------------------------------------------------------- scoring
+    def ling_ids(self, feats: Sequence[str]) -> np.ndarray:
+        return np.fromiter((self.ling[f] for f in feats if f in self.ling), dtype=np.int64)
+
+    def phrase_row(self, ling_ids: np.ndarray) -> np.ndarray:
+        """``m = W[L].sum(0)``: the phrase's contribution to every symbol feature."""
+        if ling_ids.size == 0:
+            return np.zeros(self.W.shape[1])
+        return self.W[ling_ids].sum(axis=0)
+
+    def logits(self, row: np.ndarray, cand_feats: Sequence[Sequence[str]]) -> np.ndarray:
+        ids, starts = [], []
+        sym = self.sym
+        for feats in cand_feats:
+            starts.append(len(ids))
+            ids.extend(sym[f] for f in feats if f in sym)
+        if not cand_feats:
+            return np.zeros(0)
+        vals = row[np.asarray(ids, dtype=np.int64)] if ids else np.zeros(0)
+        out = np.zeros(len(cand_feats))
+        bounds = starts + [len(ids)]
+        for k in range(len(cand_feats)):  # short segments: a Python loop over numpy slices is fastest here
+            a, b = bounds[k], bounds[k + 1]
+            if b > a:
+                out[k] = vals[a:b].sum()
+        return out
+
+    def rule_logits(self, ling_ids: np.ndarray, rule_feats: Sequence[Sequence[str]]) -> np.ndarray:
+        if self.rule_W is None or self.rule_W.size == 0:
+            return np.zeros(len(rule_feats))
+        row = self.rule_W[ling_ids].sum(axis=0) if ling_ids.size else np.zeros(self.rule_W.shape[1])
+        return np.array([sum(row[self.rule_sym[f]] for f in feats if f in self.rule_sym) for feats in rule_feats])
+
+    # -------------------------------------------------------------- file
+    def to_json(self) -> dict[str, Any]:
+        def triplets(W: np.ndarray | None, eps: float = 1e-4) -> dict[str, list]:
+            if W is None or W.size == 0:
+                return {"shape": [0, 0], "i": [], "j": [], "v": []}
+            i, j = np.nonzero(np.abs(W) > eps)
+            return {"shape": list(W.shape), "i": i.tolist(), "j": j.tolist(),
+                    "v": [round(float(x), 5) for x in W[i, j]]}
+        return {"format": FORMAT, "version": VERSION, "meta": self.meta,
+                "ling": _by_index(self.ling), "sym": _by_index(self.sym), "weights": triplets(self.W),
+                "rule_sym": _by_index(self.rule_sym), "rule_weights": triplets(self.rule_W),
+                "anchors": {k: sorted(v) for k, v in sorted(self.anchors.items())}}
+
+    @classmethod
+    def from_json(cls, d: Any, source: str = "<model>") -> "Model":
+        if not isinstance(d, dict) or d.get("format") != FORMAT:
+            raise BadInput(f"{source}: not a lang2ltl model file")
+        if d.get("version") != VERSION:
+            raise BadInput(f"{source}: model version {d.get('version')} is not supported (expected {VERSION})")
+
+        def dense(t: dict, rows: int, cols: int) -> np.ndarray:
+            W = np.zeros((rows, cols))
+            if t["i"]:
+                W[np.asarray(t["i"]), np.asarray(t["j"])] = np.asarray(t["v"])
+            return W
+        ling = {f: i for i, f in enumerate(d["ling"])}
+        sym = {f: i for i, f in enumerate(d["sym"])}
+        rule_sym = {f: i for i, f in enumerate(d.get("rule_sym", []))}
+        rw = d.get("rule_weights")
+        return cls(ling, sym, dense(d["weights"], len(ling), len(sym)),
+                   {k: frozenset(v) for k, v in d.get("anchors", {}).items()},
+                   dense(rw, len(ling), len(rule_sym)) if rw and rule_sym else None, rule_sym, d.get("meta", {}))
+
+    def save(self, path: str | Path) -> None:
+        from .io import atomic_write_text
+        atomic_write_text(path, json.dumps(self.to_json(), separators=(",", ":")) + "\n")
+
+    @classmethod
+    def load(cls, path: str | Path) -> "Model":
+        from .io import load_json_file
+        return cls.from_json(load_json_file(path, "model file", limit=200_000_000), str(path))
+
+
+def _by_index(index: dict[str, int]) -> list[str]:
+    out = [""] * len(index)
+    for f, i in index.items():
+        out[i] = f
+    return out
+
+
+# --------------------------------------------------------------------------- the objective
+@dataclass
+class Dataset:
+    """Training correspondences in bulk form.
+
+    ``L`` is (phrases x ling features), ``Q`` is (candidates x symbol features),
+    ``phrase`` maps each candidate row to its phrase row, ``y`` are the labels
+    (1 for a true correspondence) and ``weight`` the example weights (negatives
+    that were subsampled at rate r weigh 1/r, so the objective stays unbiased).
+    """
+
+    L: sp.csr_matrix
+    Q: sp.csr_matrix
+    phrase: np.ndarray
+    y: np.ndarray
+    weight: np.ndarray
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.L.shape[1], self.Q.shape[1]
+
+
+def objective(theta: np.ndarray, data: Dataset, l2: float) -> tuple[float, np.ndarray]:
+    """Negative L2-regularized conditional log-likelihood and its gradient (flattened W)."""
+    nl, nq = data.shape
+    W = theta.reshape(nl, nq)
+    M = np.asarray(data.L @ W)                      # phrases x sym
+    Q = data.Q
+    rows = np.repeat(np.arange(Q.shape[0]), np.diff(Q.indptr))
+    z = np.zeros(Q.shape[0])
+    np.add.at(z, rows, M[data.phrase[rows], Q.indices])
+    # log-likelihood of labels under sigmoid(z), computed stably
+    s = np.where(data.y > 0, z, -z)
+    ll = -np.logaddexp(0.0, -s)
+    value = -float(np.dot(data.weight, ll)) + 0.5 * l2 * float(np.dot(theta, theta))
+    p = 0.5 * (1.0 + np.tanh(0.5 * z))
+    r = data.weight * (p - data.y)                  # d(-ll)/dz
+    # gradient wrt W: sum_i r_i * L[phrase_i]^T Q_i  =  L^T (P^T diag(r) Q)
+    R = sp.csr_matrix((r[rows], (data.phrase[rows], Q.indices)), shape=(data.L.shape[0], nq))
+    G = (data.L.T @ R).toarray() if sp.issparse(data.L.T @ R) else np.asarray(data.L.T @ R)
+    grad = G.ravel() + l2 * theta
+    return value, grad
+
+
+def train_weights(data: Dataset, l2: float = 1.0, max_iter: int = 300, tol: float = 1e-6,
+                  init: np.ndarray | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+    """L-BFGS on the objective; returns W and optimizer statistics."""
+    from scipy.optimize import minimize
+    nl, nq = data.shape
+    theta0 = np.zeros(nl * nq) if init is None else init.ravel().copy()
+    res = minimize(objective, theta0, args=(data, l2), jac=True, method="L-BFGS-B",
+                   options={"maxiter": max_iter, "gtol": tol, "maxcor": 10})
+    stats = {"iterations": int(res.nit), "evaluations": int(res.nfev), "objective": float(res.fun),
+             "converged": bool(res.success), "message": str(res.message)}
+    return res.x.reshape(nl, nq), stats
+
+
+def sigmoid(z: np.ndarray) -> np.ndarray:
+    return 0.5 * (1.0 + np.tanh(0.5 * z))
+
+
+def log_sigmoid(z: float) -> float:
+    return -math.log1p(math.exp(-z)) if z > 0 else z - math.log1p(math.exp(z))

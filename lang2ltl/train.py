@@ -1,0 +1,274 @@
+"""Training: correspondences from the annotated corpus, learned lexicon anchors, L-BFGS.
+
+For every sentence of every training entry:
+
+1. parse it with the corpus's segmentation and align the annotated phrase
+   spans to the parser's phrases by character overlap (one to one, Jaccard at
+   least :data:`ALIGN_MIN`); spans that find no phrase are counted and reported;
+2. generate each aligned phrase's candidates from the *true* groundings of
+   its descendants and the true context of earlier sentences (teacher forcing);
+3. emit one example per (phrase, candidate): true when the candidate is among
+   the phrase's annotated symbols. True symbols the generator cannot produce are
+   counted as unreachable.
+
+Lexicon anchors (the words most associated with each lexical property) are
+learned first from the same alignments. The first-pass rule model of HDCG is
+trained on the same phrases with rule symbols as candidates.
+"""
+from __future__ import annotations
+
+import logging
+import random
+import time
+from collections import Counter, defaultdict
+from dataclasses import dataclass, field
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+import scipy.sparse as sp
+
+from .candidates import RULE_FAMILIES, Generator, PhraseLexicon, Source, WorldFeatures, lexical_properties, rule_symbols
+from .discourse import Context, advance
+from .features import STOP, phrase_views
+from .infer import _sources
+from .lexicon import Lexicon, load_lexicon
+from .model import Dataset, Model, train_weights
+from .parse import Parser, Sentence
+from .symbols import Symbol, parse_symbol
+from .world import World
+
+logger = logging.getLogger(__name__)
+
+ALIGN_MIN = 0.5
+#: Negatives kept per phrase (all positives are always kept); the rest are subsampled with weight 1/rate.
+NEGATIVE_RATE = 1.0
+ANCHOR_MIN_COUNT = 2
+ANCHOR_MIN_SHARE = 0.3
+ANCHOR_MAX = 12
+
+
+@dataclass
+class AlignedSentence:
+    """A parsed sentence with the true groundings of its aligned phrases."""
+
+    sentence: Sentence
+    world: World
+    gold: dict[str, frozenset[Symbol]]        # parser phrase id -> true symbols (aligned phrases only)
+    root: frozenset[Symbol]
+    first: bool
+    context: Context = field(default_factory=Context)
+    entry_id: str = ""
+    unaligned_spans: int = 0
+
+
+def _chars(text: str, span: tuple[int, int]) -> set[int]:
+    return {i for i in range(span[0], span[1]) if not text[i].isspace()}
+
+
+def align(text: str, sent: Sentence, annotated: Sequence[tuple[tuple[int, int], tuple[Symbol, ...]]],
+          sentence_span: tuple[int, int]) -> tuple[dict[str, frozenset[Symbol]], int]:
+    """Map annotated spans to parser phrases one to one by Jaccard overlap; returns (gold, unmatched count)."""
+    pairs = []
+    ann_chars = [_chars(text, span) for span, _ in annotated]
+    for p in sent.phrases:
+        pc = _chars(text, p.span if p.parent is not None else sentence_span)
+        for j, (span, _) in enumerate(annotated):
+            if p.parent is None and span == sentence_span:
+                pairs.append((2.0, p.id, j))
+                continue
+            inter = len(pc & ann_chars[j])
+            if inter:
+                jac = inter / len(pc | ann_chars[j])
+                if jac >= ALIGN_MIN:
+                    pairs.append((jac, p.id, j))
+    pairs.sort(key=lambda x: -x[0])
+    used_p, used_a = set(), set()
+    gold = {}
+    for jac, pid, j in pairs:
+        if pid in used_p or j in used_a:
+            continue
+        used_p.add(pid)
+        used_a.add(j)
+        gold[pid] = frozenset(annotated[j][1])
+    return gold, len(annotated) - len(used_a)
+
+
+def aligned_sentences(entries: Iterable, parser: Parser | None = None) -> list[AlignedSentence]:
+    """Parse and align every sentence of the corpus entries (true context threaded through)."""
+    parser = parser or Parser()
+    out = []
+    for e in entries:
+        world = e.world()
+        parse = parser.parse(e.text, [s.span for s in e.sentences])
+        ctx = Context()
+        for i, (sent, ann) in enumerate(zip(parse.sentences, e.sentences)):
+            annotated = [(p.span, tuple(parse_symbol(t, world) for t in p.symbols)) for p in ann.phrases]
+            gold, unmatched = align(e.text, sent, annotated, ann.span)
+            root = frozenset(parse_symbol(t, world) for t in ann.root.symbols)
+            gold[sent.root.id] = root
+            out.append(AlignedSentence(sent, world, gold, root, i == 0, ctx, e.id, unmatched))
+            ctx = advance(ctx, i, root, sent.text)
+    return out
+
+
+def learn_anchors(data: Sequence[AlignedSentence]) -> dict[str, frozenset[str]]:
+    """Words most associated with each lexical property, from the true groundings of aligned phrases."""
+    with_prop: dict[str, Counter] = defaultdict(Counter)
+    word_count: Counter = Counter()
+    for a in data:
+        views = phrase_views(a.sentence, None, a.first)
+        for pid, syms in a.gold.items():
+            words = set(views[pid].content_words)
+            word_count.update(words)
+            props = {p for s in syms for p in lexical_properties(s)}
+            for s in syms:
+                if s.kind == "object" and s.id in a.world:
+                    o = a.world.get(s.id)
+                    props.add(f"ot={o.type}")
+                    if o.color:
+                        props.add(f"oc={o.color}")
+            for prop in props:
+                with_prop[prop].update(words)
+    anchors = {}
+    for prop, counts in with_prop.items():
+        good = [w for w, c in counts.most_common() if c >= ANCHOR_MIN_COUNT and c / word_count[w] >= ANCHOR_MIN_SHARE
+                and w.isalpha() and w not in STOP]
+        anchors[prop] = frozenset(good[:ANCHOR_MAX])
+    for prop in list(anchors):  # the world's own vocabulary names its colours and types
+        if prop.startswith(("oc=", "ot=")):
+            anchors[prop] = anchors[prop] | {prop.split("=", 1)[1]}
+    from .world import COLOURS
+    for c in COLOURS:
+        anchors.setdefault(f"oc={c}", frozenset({c}))
+    return anchors
+
+
+@dataclass
+class Built:
+    """Examples in string form before indexing."""
+
+    ling: list[list[str]] = field(default_factory=list)
+    cands: list[list[list[str]]] = field(default_factory=list)
+    labels: list[list[int]] = field(default_factory=list)
+    rule_cands: list[list[list[str]]] = field(default_factory=list)
+    rule_labels: list[list[int]] = field(default_factory=list)
+    unreachable: int = 0
+    positives: int = 0
+    unaligned_spans: int = 0
+    phrases: int = 0
+
+
+def build_examples(data: Sequence[AlignedSentence], anchors: dict[str, frozenset[str]], lexicon: Lexicon | None,
+                   rules: bool = True) -> Built:
+    b = Built()
+    cache: dict = {}
+    wf_cache: dict[int, WorldFeatures] = {}
+    for a in data:
+        b.unaligned_spans += a.unaligned_spans
+        wf = wf_cache.setdefault(id(a.world), WorldFeatures(a.world))
+        views = phrase_views(a.sentence, lexicon, a.first)
+        for p in a.sentence.bottom_up():
+            if p.id not in a.gold:
+                continue
+            view = views[p.id]
+            plex = PhraseLexicon(view.content_words, anchors, lexicon, cache)
+            desc = _sources(a.sentence, views, p, a.gold)
+            cands = Generator(wf, a.context, plex, view.type, view.span, desc).generate()
+            gold = a.gold[p.id]
+            have = {c.symbol for c in cands}
+            b.unreachable += len(gold - have)
+            b.positives += len(gold & have)
+            b.phrases += 1
+            b.ling.append(list(view.ling))
+            b.cands.append([sorted(c.feats) for c in cands])
+            b.labels.append([1 if c.symbol in gold else 0 for c in cands])
+            if rules:
+                used = set()
+                for s in gold:
+                    used |= rule_symbols(s, a.world)
+                rc, rl = [], []
+                for fam, names in RULE_FAMILIES.items():
+                    for r in names:
+                        rc.append([f"rule={r}", f"rulefam={fam}"] + plex.features(r))
+                        rl.append(1 if r in used else 0)
+                b.rule_cands.append(rc)
+                b.rule_labels.append(rl)
+    return b
+
+
+def _index(feature_lists: Iterable[Iterable[str]], min_count: int = 1) -> dict[str, int]:
+    counts: Counter = Counter()
+    for fl in feature_lists:
+        counts.update(set(fl))
+    index = {"bias": 0}
+    for f, c in sorted(counts.items()):
+        if c >= min_count and f not in index:
+            index[f] = len(index)
+    return index
+
+
+def to_dataset(ling_lists, cand_lists, label_lists, ling_index, sym_index, negative_rate: float = NEGATIVE_RATE,
+               seed: int = 0) -> Dataset:
+    rng = random.Random(seed)
+    L_rows, L_cols = [], []
+    Q_indptr, Q_indices = [0], []
+    phrase_of, y, weight = [], [], []
+    for pi, (lf, cands, labels) in enumerate(zip(ling_lists, cand_lists, label_lists)):
+        for f in lf:
+            j = ling_index.get(f)
+            if j is not None:
+                L_rows.append(pi)
+                L_cols.append(j)
+        for feats, lab in zip(cands, labels):
+            w = 1.0
+            if not lab and negative_rate < 1.0:
+                if rng.random() > negative_rate:
+                    continue
+                w = 1.0 / negative_rate
+            ids = sorted({sym_index[f] for f in feats if f in sym_index})
+            Q_indices.extend(ids)
+            Q_indptr.append(len(Q_indices))
+            phrase_of.append(pi)
+            y.append(float(lab))
+            weight.append(w)
+    L = sp.csr_matrix((np.ones(len(L_rows)), (L_rows, L_cols)), shape=(len(ling_lists), len(ling_index)))
+    L.data[:] = 1.0
+    Q = sp.csr_matrix((np.ones(len(Q_indices)), np.asarray(Q_indices, dtype=np.int64), np.asarray(Q_indptr)),
+                      shape=(len(y), len(sym_index)))
+    return Dataset(L, Q, np.asarray(phrase_of, dtype=np.int64), np.asarray(y), np.asarray(weight))
+
+
+def train(entries: Sequence, l2: float = 1.0, max_iter: int = 300, negative_rate: float = NEGATIVE_RATE,
+          parser: Parser | None = None, lexicon: Lexicon | None | bool = True, families: Sequence[str] = (),
+          progress=None) -> Model:
+    """Train a model on corpus entries. ``families`` lists feature-family prefixes to drop (ablations)."""
+    t0 = time.perf_counter()
+    lex = load_lexicon() if lexicon is True else (lexicon or None)
+    data = aligned_sentences(entries, parser)
+    t_parse = time.perf_counter()
+    anchors = learn_anchors(data)
+    built = build_examples(data, anchors, lex)
+    if families:
+        drop = tuple(families)
+        built.ling = [[f for f in fl if not f.startswith(drop)] for fl in built.ling]
+        built.cands = [[[f for f in c if not f.startswith(drop)] for c in cs] for cs in built.cands]
+    t_feats = time.perf_counter()
+    ling_index = _index(built.ling)
+    sym_index = _index(f for cs in built.cands for f in cs)
+    sym_index.pop("bias", None)
+    sym_index = {f: i for i, f in enumerate(sorted(sym_index))}
+    ds = to_dataset(built.ling, built.cands, built.labels, ling_index, sym_index, negative_rate)
+    W, stats = train_weights(ds, l2=l2, max_iter=max_iter)
+    rule_sym = {f: i for i, f in enumerate(sorted({f for cs in built.rule_cands for c in cs for f in c}))}
+    rds = to_dataset(built.ling, built.rule_cands, built.rule_labels, ling_index, rule_sym)
+    RW, rstats = train_weights(rds, l2=l2, max_iter=max_iter)
+    t1 = time.perf_counter()
+    meta = {"entries": [e.id for e in entries], "sentences": len(data), "phrases": built.phrases,
+            "examples": int(ds.y.size), "positives": built.positives, "unreachable": built.unreachable,
+            "unaligned_spans": built.unaligned_spans, "l2": l2, "negative_rate": negative_rate,
+            "dropped_families": list(families), "optimizer": stats, "rule_optimizer": rstats,
+            "timings_ms": {"parse": round((t_parse - t0) * 1000, 1), "features": round((t_feats - t_parse) * 1000, 1),
+                           "optimize": round((t1 - t_feats) * 1000, 1), "total": round((t1 - t0) * 1000, 1)},
+            "lexicon": lex is not None}
+    logger.info("trained on %d sentences, %d examples in %.1f s", len(data), ds.y.size, t1 - t0)
+    return Model(ling_index, sym_index, W, anchors, RW, rule_sym, meta)
