@@ -384,7 +384,7 @@ def build_task(world: World, instructions: Sequence[Instruction], phrases: dict[
         else:
             prev = list(b.groups[-1][1]) if b.groups else []
             b.groups.append((ins.sentence, list(gs), ins.markers))
-        before_this = [g for g in earlier if g not in gs]
+        before_this = [g for g in earlier if b.goals[g]["ins"].sentence != ins.sentence]
         if "then" in ins.markers:
             _order(b, prev, gs)
         if "finally" in ins.markers:

@@ -116,3 +116,10 @@ def test_missing_objects_and_impossible_instructions_are_named():
         task(SORT, ["pick(left_bin)"])
     with pytest.raises(BadInstruction, match="itself"):
         task(SORT, ["place(r1, on(r1))"])
+
+
+def test_a_sentence_marker_orders_against_other_sentences_not_within_its_own():
+    t = task(SORT, ["place(b1, in(right_bin))"], ["first", "pick(r1)", "place(r1, in(left_bin))"])
+    goals = {(g.cube, g.kind): g for g in t.goals}
+    assert goals[("r1", "place")].after == ("g1",)        # after its own pick, by the same-cube rule
+    assert goals[("b1", "place")].after == ("g1", "g2")   # "first": the earlier sentence waits
