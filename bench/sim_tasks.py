@@ -125,6 +125,9 @@ def run_episode(task: str, seed: int, video_dir: str | None = None) -> dict[str,
         report = execute_actions(world, actions, config, expected_final_state=expected, session=session)
         run_s = time.perf_counter() - t1
     failed = report.get("failed_action")
+    pos = report["positions"]
+    offsets = [max(abs(pos[c][0] - pos[below][0]), abs(pos[c][1] - pos[below][1]))
+               for c, below in expected.items() if below in pos and c in pos]
     return {
         "task": task, "seed": seed, "video": video is not None,
         "ok": bool(report["ok"]),
@@ -137,6 +140,7 @@ def run_episode(task: str, seed: int, video_dir: str | None = None) -> dict[str,
         "ik_total_ms": report["timings"]["ik_total_ms"], "ik_calls": report["timings"]["ik_calls"],
         "grasp_retries": report["grasp_retries"], "weld_fallback_uses": report["weld_fallback_uses"],
         "final_state": report["final_state"], "expected": expected,
+        "stack_offsets_m": offsets,
     }
 
 
@@ -247,6 +251,8 @@ def summarize(episodes: list[dict[str, Any]]) -> dict[str, Any]:
                 "wall_s_median": statistics.median(e["wall_s"] for e in eps),
                 "setup_s_median": statistics.median(e["setup_s"] for e in eps),
                 "real_time_factor_median": statistics.median(e["sim_s"] / e["wall_s"] for e in eps),
+                "stack_offset_max_cm": (max((o for e in eps for o in e.get("stack_offsets_m", [])), default=0.0)
+                                        * 100),
                 "grasp_retries": sum(e["grasp_retries"] for e in eps),
                 "weld_fallback_uses": sum(e["weld_fallback_uses"] for e in eps),
             }
@@ -269,6 +275,8 @@ def markdown(summary: dict[str, Any], ik: dict[str, Any] | None, meta: dict[str,
                      f"{s['setup_s_median']:.1f} | {s['grasp_retries']} | {s['weld_fallback_uses']} |")
     lines.append("")
     for name, s in summary.items():
+        if name.startswith("stacking"):
+            lines.append(f"- {name}: largest stack offset {s['stack_offset_max_cm']:.2f} cm (limit 1.5 cm)")
         if s["failures"]:
             lines.append(f"- {name} failures: " + "; ".join(s["failures"]))
     if ik:

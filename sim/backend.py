@@ -6,6 +6,10 @@ be made before either is imported: :func:`configure` keeps a user's ``MUJOCO_GL`
 (``egl`` where there is a GPU, ``glfw`` with a display) and defaults to ``osmesa``
 (Debian's ``libosmesa6``, software rendering on the CPU) when it is unset.
 
+robosuite 1.5.2 itself replaces any ``MUJOCO_GL`` other than ``osmesa`` or ``glx``
+with ``egl`` when it is imported (its ``MUJOCO_GPU_RENDERING`` macro); EGL works
+on this machine through Mesa's software driver too.
+
 robosuite logs warnings to stderr from its import ("No private macro file found",
 "Could not import robosuite_models"); a library must not print, so its console
 logger is limited to errors. ``sim`` calls :func:`configure` when it is imported.
@@ -14,6 +18,8 @@ from __future__ import annotations
 
 import logging
 import os
+
+from lang2ltl.errors import BadInput
 
 logger = logging.getLogger(__name__)
 
@@ -24,6 +30,15 @@ DEFAULT_GL = "osmesa"
 INSTALL_HINT = ("no offscreen OpenGL backend works for video: install OSMesa "
                 "(Debian/Ubuntu: apt-get install libosmesa6) and keep MUJOCO_GL=osmesa, "
                 "or set MUJOCO_GL=egl on a machine with a GPU")
+
+
+#: MUJOCO_GL values MuJoCo accepts on Linux.
+VALID_GL = ("osmesa", "egl", "glfw", "glx", "disable", "disabled", "off", "false", "0",
+            "enable", "enabled", "on", "true", "1")
+
+
+class BadGlBackend(BadInput):
+    """``MUJOCO_GL`` names no GL backend MuJoCo knows (exit code 2)."""
 
 
 class _RobosuiteQuiet(logging.Filter):
@@ -40,6 +55,9 @@ def configure() -> str:
     to take effect; ``import sim`` does it.
     """
     backend = os.environ.get("MUJOCO_GL") or DEFAULT_GL
+    if backend.lower().strip() not in VALID_GL:
+        raise BadGlBackend(f"MUJOCO_GL={backend!r} is not a GL backend; use osmesa (CPU: apt-get install "
+                           "libosmesa6), egl (GPU) or glfw (with a display), or unset it")
     os.environ["MUJOCO_GL"] = backend
     if backend == "osmesa":
         os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")

@@ -23,7 +23,7 @@ from lang2ltl.world import ARMS, World
 from .events import Event, Fault
 from .ik import DlsIk, IkResult, top_down_rotation
 from .planning import ArmPlanner, CollisionChecker, HeldCube
-from .scene import TABLE_TOP_Z, Lang2LtlTabletop, SceneIndex, from_sim, to_sim
+from .scene import Lang2LtlTabletop, SceneIndex, from_sim, to_sim
 
 logger = logging.getLogger(__name__)
 
@@ -260,8 +260,3 @@ class SkillContext:
                 raise RuntimeError(f"no IK for the {arm} home pose: {res.reason}")
             self.home_q[arm] = res.q
         return self.home_q[arm]
-
-
-def world_z(z_sim: float) -> float:
-    """MuJoCo z -> CONTRACTS z [m]."""
-    return z_sim - TABLE_TOP_Z

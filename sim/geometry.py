@@ -32,16 +32,17 @@ from dataclasses import dataclass
 from typing import Any
 
 from lang2ltl.errors import BadInput
-from lang2ltl.world import ARMS, BIN_SIZE, BIN_WALL_HEIGHT, TABLE, World, WorldObject
+from lang2ltl.world import ARMS, TABLE, World, WorldObject
 
-#: Table-top half extents (x, y) in the CONTRACTS frame [m]; must match ``sim.scene.TABLE_FULL_SIZE``.
+#: Table-top half extents (x, y) in the CONTRACTS frame [m]; the scene builds its table from them.
 TABLE_HALF = (0.40, 0.65)
 #: A resting cube's centre may be this far from where its support puts it, in z [m].
 REST_TOLERANCE = 0.006
 #: Two cubes closer than this fraction of their mean size, centre to centre, overlap.
 OVERLAP_FRACTION = 0.98
-#: Thickness of a bin floor [m]; must match ``sim.scene.BIN_FLOOR_THICKNESS``.
-BIN_FLOOR = 0.01
+#: Thickness of a bin's floor and walls [m]. A cube resting in a bin has its centre at
+#: ``bin.z + BIN_FLOOR_THICKNESS + size / 2``.
+BIN_FLOOR_THICKNESS = 0.01
 #: Highest cube centre the arms are asked to reach [m].
 MAX_REACH_Z = 0.22
 
@@ -125,8 +126,8 @@ def can_reach(arm: str, p: tuple[float, float, float] | list[float], margin: flo
 
 def bin_reachable_by(b: WorldObject) -> list[str]:
     """Arms that reach the whole inner floor of bin ``b`` (at the height of a cube in it)."""
-    half = b.size / 2 - BIN_FLOOR - 0.02
-    z = b.position[2] + BIN_FLOOR + 0.02
+    half = b.size / 2 - BIN_FLOOR_THICKNESS - 0.02
+    z = b.position[2] + BIN_FLOOR_THICKNESS + 0.02
     out = []
     for arm in ARMS:
         corners = [(b.position[0] + sx * half, b.position[1] + sy * half, z) for sx in (-1, 1) for sy in (-1, 1)]
@@ -143,7 +144,7 @@ def resting_z(world: World, cube: WorldObject) -> float | None:
         return cube.size / 2
     support = world.get(cube.on)
     if support.is_bin:
-        return support.position[2] + BIN_FLOOR + cube.size / 2
+        return support.position[2] + BIN_FLOOR_THICKNESS + cube.size / 2
     return support.position[2] + support.size / 2 + cube.size / 2
 
 
@@ -200,7 +201,7 @@ def validate_geometry(world: World, source: str = "<world>") -> None:
                 if off > support.size / 2:
                     raise NotResting(f"{where(c)}: centre is {off * 100:.1f} cm off the centre of '{support.id}', "
                                      f"so it cannot rest on it")
-            elif not _inside_footprint(c.position, support, shrink=BIN_FLOOR + c.size / 2 - 1e-9):
+            elif not _inside_footprint(c.position, support, shrink=BIN_FLOOR_THICKNESS + c.size / 2 - 1e-9):
                 raise NotResting(f"{where(c)}: said to be in bin '{support.id}' but lies outside its walls")
         elif c.arrives_at_ms is None or c.on == TABLE:
             for b in bins:
@@ -228,4 +229,4 @@ def _region_text() -> str:
 
 __all__ = ["REACH", "ReachRegion", "GeometryError", "OutOfReach", "OffTable", "Overlap", "NotResting",
            "arms_reaching", "can_reach", "bin_reachable_by", "resting_z", "validate_geometry",
-           "BIN_SIZE", "BIN_WALL_HEIGHT"]
+           "BIN_FLOOR_THICKNESS", "TABLE_HALF"]

@@ -19,7 +19,7 @@ from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
-from lang2ltl.world import BIN_SIZE, CUBE_SIZE, TABLE, World, WorldObject, parse_world
+from lang2ltl.world import CUBE_SIZE, TABLE, World, WorldObject, parse_world
 
 from .geometry import REACH, TABLE_HALF
 
@@ -168,4 +168,4 @@ def world_from_state(world: World, positions: Mapping[str, Sequence[float]], sup
 
 
 __all__ = ["random_world", "default_table_position", "world_from_state", "BIN_POSITIONS", "GRID",
-           "MIN_SPACING", "BIN_SIZE"]
+           "MIN_SPACING"]

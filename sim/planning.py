@@ -28,13 +28,13 @@ import copy
 import logging
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable, Iterable
 
 import mujoco
 import numpy as np
 
-from .scene import ArmIndex, SceneIndex
+from .scene import TABLE_TOP_Z, ArmIndex, SceneIndex
 
 logger = logging.getLogger(__name__)
 
@@ -419,12 +419,12 @@ def straight_segment(solve: Callable[[np.ndarray, np.ndarray], "object"], q_from
         ik_ms += res.elapsed_ms  # type: ignore[attr-defined]
         if not res.ok:  # type: ignore[attr-defined]
             return Segment(False, np.array(wps), "ik_failed",
-                           f"no IK on the straight segment at z={p[2] - 0.8:.3f} m", ik_ms)
+                           f"no IK on the straight segment at z={p[2] - TABLE_TOP_Z:.3f} m", ik_ms)
         q = res.q  # type: ignore[attr-defined]
         if float(np.max(np.abs(q - wps[-1]))) > 0.5:
             return Segment(False, np.array(wps), "ik_failed", "IK branch jump on a straight segment", ik_ms)
         if is_valid is not None and not is_valid(q):
             return Segment(False, np.array(wps), "target_blocked",
-                           f"straight segment blocked at z={p[2] - 0.8:.3f} m", ik_ms)
+                           f"straight segment blocked at z={p[2] - TABLE_TOP_Z:.3f} m", ik_ms)
         wps.append(q)
     return Segment(True, np.array(wps), ik_ms=ik_ms)

@@ -39,17 +39,16 @@ from robosuite.models.objects.composite.bin import Bin
 from robosuite.models.tasks import ManipulationTask
 from robosuite.utils.mjcf_utils import new_element
 
-from lang2ltl.world import ARMS, BIN_SIZE, BIN_WALL_HEIGHT, COLOURS, World, WorldObject
+from lang2ltl.world import ARMS, BIN_WALL_HEIGHT, COLOURS, World
+
+from .geometry import BIN_FLOOR_THICKNESS, TABLE_HALF
 
 logger = logging.getLogger(__name__)
 
 #: Height of the table top above the MuJoCo origin [m].
 TABLE_TOP_Z = 0.8
 #: Table top extent (x depth, y width) and thickness [m]; centred on the CONTRACTS origin.
-TABLE_FULL_SIZE = (0.8, 1.3, 0.05)
-#: Thickness of a bin's floor and walls [m]. A cube resting in a bin has its centre at
-#: ``bin.z + BIN_FLOOR_THICKNESS + size / 2``.
-BIN_FLOOR_THICKNESS = 0.01
+TABLE_FULL_SIZE = (2 * TABLE_HALF[0], 2 * TABLE_HALF[1], 0.05)
 #: Where parked (not yet arrived) cubes wait, in the CONTRACTS frame [m]: on the floor,
 #: far in front of the table and out of every camera's default view.
 PARK_ORIGIN = (3.0, 0.0, -TABLE_TOP_Z)
@@ -226,12 +225,10 @@ class Lang2LtlSorting(Lang2LtlTabletop):
     def _check_success(self) -> bool:
         if not self.bin_models:
             return False
+        from .state import bin_containing
         pos = self._cube_sim_positions()
-        for obj in self.world.present_cubes:
-            p = from_sim(pos[obj.id])
-            if not any(_inside_bin(p, b) for b in self.world.bins):
-                return False
-        return True
+        return all(bin_containing(self.world, from_sim(pos[obj.id])) is not None
+                   for obj in self.world.present_cubes)
 
 
 class Lang2LtlStacking(Lang2LtlTabletop):
@@ -249,12 +246,6 @@ class Lang2LtlStacking(Lang2LtlTabletop):
             if np.hypot(*(above[:2] - below[:2])) > 0.015 or not 0.03 < above[2] - below[2] < 0.05:
                 return False
         return True
-
-
-def _inside_bin(p: np.ndarray, b: WorldObject) -> bool:
-    half = b.size / 2 - BIN_FLOOR_THICKNESS
-    return (abs(p[0] - b.position[0]) < half and abs(p[1] - b.position[1]) < half
-            and p[2] < b.position[2] + BIN_WALL_HEIGHT + 0.02)
 
 
 # ------------------------------------------------------------------------ model index

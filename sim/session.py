@@ -35,7 +35,7 @@ from __future__ import annotations
 import logging
 import math
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Any, Iterable, Sequence
 
 import mujoco
@@ -46,11 +46,11 @@ from lang2ltl.world import ARMS, World
 
 from . import state as state_mod
 from .context import CLOSE, OPEN, SkillContext
-from .events import Event, Fault, knock_velocity
+from .events import Event, Fault, knock_velocity, parse_faults
 from .geometry import validate_geometry
 from .layout import default_table_position
 from .planning import ArmPlanner, CollisionChecker
-from .scene import CONTROL_FREQ, build_index, from_sim, make_scene, park_position, to_sim
+from .scene import CONTROL_FREQ, build_index, make_scene, to_sim
 from .skills import GRASP_DZ, LOST_DISTANCE, Outcome, SkillConfig, SkillResult, run_skill, table_obstacles
 from .video import VideoConfig, VideoRecorder
 
@@ -99,11 +99,19 @@ class SimConfig:
 
 
 class SimSession:
-    """A running simulated episode of one world (see the module docstring)."""
+    """A running simulated episode of one world (see the module docstring).
 
-    def __init__(self, world: World, config: SimConfig | None = None, faults: Iterable[Fault] = ()):
+    Args:
+        world: the world; its geometry is validated first (``GeometryError``, exit 2).
+        config: episode settings.
+        faults: :class:`~sim.events.Fault` values or their JSON objects.
+    """
+
+    def __init__(self, world: World, config: SimConfig | None = None,
+                 faults: Iterable[Fault | dict[str, Any]] = ()):
         self.world = world
         self.config = config or SimConfig()
+        faults = [f if isinstance(f, Fault) else parse_faults([f], world)[0] for f in faults]
         validate_geometry(world)
         if self.config.video is not None:
             self.config.video.check()
@@ -462,6 +470,7 @@ class SimSession:
             "faults": [e for e in events if e["kind"] == "fault"],
             "events": events,
             "final_state": self.state(),
+            "not_arrived": [c.id for c in self.world.cubes if c.id not in ctx.present],
             "holding": self.holding(),
             "positions": self.positions(),
             "weld_fallback_uses": ctx.counters.weld_fallback_uses,

@@ -41,7 +41,6 @@ from __future__ import annotations
 
 import logging
 import math
-import time
 from dataclasses import dataclass, field
 from typing import Any, Generator
 
@@ -51,12 +50,12 @@ from lang2ltl.actions import Action
 from lang2ltl.world import ARMS
 
 from .context import CLOSE, NOMINAL, NOMINAL_YAW, OPEN, SkillContext
-from .events import Event
 from .geometry import REACH, can_reach
 from .ik import IkResult, grasp_yaws
 from .layout import default_table_position
 from .planning import HeldCube, straight_segment, time_parameterize
-from .scene import BIN_FLOOR_THICKNESS, TABLE_TOP_Z, from_sim, to_sim
+from .geometry import BIN_FLOOR_THICKNESS
+from .scene import from_sim, to_sim
 
 logger = logging.getLogger(__name__)
 

@@ -26,10 +26,9 @@ from typing import TYPE_CHECKING, Mapping
 
 import numpy as np
 
-from lang2ltl.world import ARMS, TABLE, World
+from lang2ltl.world import ARMS, BIN_WALL_HEIGHT, TABLE, World
 
-from .geometry import TABLE_HALF
-from .scene import BIN_FLOOR_THICKNESS
+from .geometry import BIN_FLOOR_THICKNESS, TABLE_HALF
 
 if TYPE_CHECKING:
     from .context import SkillContext
@@ -44,7 +43,6 @@ BIN_ABOVE = 0.03
 
 def bin_containing(world: World, p: np.ndarray | tuple[float, float, float]) -> str | None:
     """The bin whose walls enclose the point ``p`` (CONTRACTS frame), if any."""
-    from lang2ltl.world import BIN_WALL_HEIGHT
     for b in world.bins:
         half = b.size / 2 - BIN_FLOOR_THICKNESS + 0.005
         if (abs(p[0] - b.position[0]) < half and abs(p[1] - b.position[1]) < half
