@@ -117,3 +117,12 @@ def test_ctrl_c_exits_130_with_partial_video_and_report(tmp_path):
     assert rep["interrupted"] is True and rep["ok"] is False
     from sim.video import count_frames
     assert count_frames(str(video)) >= 2
+
+
+def test_unknown_gl_backend_is_bad_input_with_the_install_hint(tmp_path):
+    args = _files(tmp_path, actions=[{"action": "home", "arm": "left"}])
+    env = dict(os.environ, PYTHONPATH=str(ROOT), MUJOCO_GL="bogus")
+    proc = subprocess.run([sys.executable, "-m", "lang2ltl", "simulate", *args, "--video", str(tmp_path / "v.mp4")],
+                          capture_output=True, text=True, env=env, timeout=120)
+    assert proc.returncode == 2
+    assert "apt-get install libosmesa6" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
