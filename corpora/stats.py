@@ -68,6 +68,11 @@ def sentence_phenomena(entry: Entry, i: int) -> set[str]:
                 continue
     out = {name for name, ks in PHENOMENA.items() if kinds & set(ks)}
     text = entry.sentence_text(i)
+    # Attributes are usually expressed inside a description grounded to an object ("the blue cube" -> b1),
+    # so a grounded noun phrase that names a colour shows the phenomenon too.
+    if any(p.type == "NP" and p.symbols and set(_WORD.findall(entry.phrase_text(p).lower())) & COLOUR_WORDS
+           for p in s.phrases):
+        out.add("attribute")
     np_texts = [entry.phrase_text(p) for p in s.phrases if p.type == "NP" and p.symbols]
     if any(ANAPHORA.search(t) for t in np_texts) or ("it" in text.lower().split() and np_texts):
         out.add("anaphora")

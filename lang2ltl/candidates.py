@@ -213,7 +213,8 @@ class Generator:
     """Builds the candidates of one phrase."""
 
     def __init__(self, wf: WorldFeatures, ctx: Context, plex: PhraseLexicon, ptype: str, span: tuple[int, int],
-                 desc: Sequence[Source], admissible: "Admissible | None" = None):
+                 desc: Sequence[Source], admissible: "Admissible | None" = None, is_root: bool = False):
+        self.is_root = is_root
         self.wf = wf
         self.world = wf.world
         self.ctx = ctx
@@ -330,20 +331,26 @@ class Generator:
 
     # -------------------------------------------------------------- per phrase type
     def generate(self) -> list[Candidate]:
+        """All candidates. Phrase types only gate what is cheap to leave out: spaCy's
+        labels are often wrong on terse or misspelt commands, so the space is generous
+        and the learned weights (phrase type x symbol group) do the choosing."""
         t = self.ptype
         self.lift()
-        if t in ("NP",):
+        self.markers()
+        if t in ("NP", "ADJP"):
             self.entities()
-        elif t in ("PP", "ADJP"):
+        if t in ("PP", "ADJP", "ADVP"):
             self.relations()
             self.regions()
-            self.entities(only_desc=True)
-        elif t in ("ADVP", "PRT", "INTJ", "NEG"):
-            self.markers()
+            if t != "ADJP":
+                self.entities(only_desc=True)
+        if t in ("PRT", "INTJ", "NEG"):
             self.relations(atoms_only=True)
-        if t in ("VP", "S", "SBAR"):
+        has_obj = any(x.symbol.group in (OBJECT, SET) for x in self.desc)
+        has_reg = any(x.symbol.group == REGION for x in self.desc)
+        if t in ("VP", "S", "SBAR") or self.is_root or (has_obj and has_reg):
             self.instructions()
-        if t in ("VP", "S", "INTJ", "NP"):
+        if t in ("VP", "S", "INTJ", "NP", "ADJP", "SBAR") or self.is_root:
             self.discourse()
         return list(self.out.values())
 
@@ -431,8 +438,7 @@ class Generator:
 
     def markers(self) -> None:
         for m in _MARKERS:
-            self.add(Symbol(m), [])
-        self.add(Symbol("cancel"), [])
+            self.add(Symbol(m), ["marker:desc"] if any(x.symbol.kind == m for x in self.desc) else [])
 
     def discourse(self) -> None:
         self.add(Symbol("cancel"), ["ctx:has_instr" if self.ctx.instructions else "ctx:no_instr"])
@@ -440,6 +446,9 @@ class Generator:
             return
         objs = [s for s in self.desc if s.symbol.group in (OBJECT, SET) and s.symbol.kind not in ("table",)]
         regs = self.of_group(REGION)
+        for o in objs:  # "I meant the right bin": a destination named by its object alone
+            if o.symbol.kind == "object" and self.world.get(o.symbol.id).is_bin:
+                regs.append(Source(region_sym("in", o.symbol.id), o.phrase, o.depth, o.ptype, "implicit", o.span))
         arms = self.of_group(ARM)
         opts_o = [None] + objs[:3]
         opts_r = [None] + regs[:3]
@@ -467,7 +476,10 @@ class Generator:
         objs = objs[:6]
         if not objs and self.last_object is not None:
             objs = [Source(self.last_object, "ctx", 9, "CTX", "ctx", (-1, -1))]
+        objs += self.reattached(objs)
         regs = self.of_group(REGION)[:4]
+        if not any(r.symbol.kind == "on" and r.symbol["ref"].kind == "table" for r in regs):
+            regs.append(Source(region_sym("on", TABLE), "implicit", 9, "IMPLICIT", "implicit", (-1, -1)))
         arms = [s for s in self.of_group(ARM)][:2]
         made: list[Candidate] = []
         for kind in _ACTIONS:
@@ -491,17 +503,50 @@ class Generator:
                                          {k: v for k, v in (("object", o), ("region", r), ("arm", a)) if v}))
         return made
 
+    def reattached(self, objs: Sequence[Source]) -> list[Source]:
+        """Objects re-read with a relation spaCy attached to the verb instead of the noun.
+
+        "put every cube on the right into the right bin" often parses with "on the
+        right" under the verb; the set is then also offered as ``all(type=cube,
+        rel=right)``, and a single cube as the same-coloured cube that satisfies the
+        relation. Features mark these readings so the weights decide.
+        """
+        rels = [r for r in self.desc if r.symbol.group in (RELATION, REGION) and r.depth == 1]
+        out = []
+        for o in objs:
+            if o.depth > 1:
+                continue
+            for r in rels:
+                if o.symbol.group == SET and o.symbol.kind == "all" and o.symbol.get("rel") is None:
+                    out.append(Source(o.symbol.replace(rel=r.symbol), o.phrase, o.depth, o.ptype, "reattached", o.span))
+                elif o.symbol.kind == "object" and r.symbol.group == RELATION:
+                    me = self.world.get(o.symbol.id)
+                    same = [c.id for c in self.world.present_cubes if c.color == me.color]
+                    for cid in same:
+                        if cid != me.id and satisfies(self.world, cid, r.symbol, same):
+                            out.append(Source(Symbol.obj(cid), o.phrase, o.depth, o.ptype, "reattached", o.span))
+        return out
+
     def action_features(self, kind, o: Source, r: Source | None, a: Source | None, objs, regs, arms) -> list[str]:
         f = [f"act:o_{o.symbol.group}", f"act:o_d{min(o.depth, 3)}", f"act:o_{o.ptype}", f"act:o_dep_{o.dep}",
              f"act:{kind}:o_{o.symbol.group}"]
+        if o.dep == "reattached":
+            f.append("act:o_reattached")
+        if any(x.symbol.group == RELATION and isinstance(x.symbol.get("ref"), Symbol) and x.symbol["ref"] == o.symbol
+               for x in self.desc):
+            f.append("act:o_is_relref")
         if o.symbol.kind == "object" and o.symbol.id in self.world:
             f += [f"act:o_{x}" for x in self.wf.object_feats[o.symbol.id] if x.startswith("sp:") and
                   x in ("sp:on_table", "sp:in_bin", "sp:on_cube", "sp:held", "sp:has_above", "sp:arriving")]
         if r is not None:
             ref = r.symbol.get("ref")
             f += [f"act:r_{r.symbol.kind}", f"act:r_d{min(r.depth, 3)}", f"act:{kind}:r_{r.symbol.kind}"]
+            if r.phrase == "implicit":
+                f.append("act:r_implicit_table")
+                r = None
             if ref is not None and ref.kind == "object" and self.world.get(ref.id).is_bin:
                 f.append(f"act:{kind}:r_bin")
+        if r is not None:
             if o.span[1] <= r.span[0]:
                 f.append("act:o_before_r")
                 between = [x for x in objs if x is not o and o.span[1] <= x.span[0] and x.span[1] <= r.span[0]
@@ -513,7 +558,8 @@ class Generator:
             closer = [x for x in objs if x is not o and x.span[1] <= r.span[0] and x.span[0] > o.span[1]]
             if closer:
                 f.append("act:other_obj_closer_to_r")
-        elif regs:
+        elif any(x.phrase != "implicit" for x in regs) and not any(
+                x == "act:r_implicit_table" for x in f):
             f.append(f"act:{kind}:r_unused")
         if a is not None:
             f.append(f"act:arm_d{min(a.depth, 3)}")
@@ -532,28 +578,30 @@ class Generator:
                                                              "sequence", "never", "whenever", "repeat", "until")]
         states = [s for s in self.desc if s.symbol.kind == "state"]
         senses = [s for s in self.desc if s.symbol.kind == "sense"]
-        arms = self.of_group(ARM)
-        # Rank own actions by a cheap prior (their feature count says how well they are supported),
-        # keeping the top few for wrapping; the model scores all of them.
-        own = sorted(made, key=lambda c: (-_support(c), str(c.symbol)))[:TOP_ACTIONS]
-        inner = [(c.symbol, "own", None) for c in own] + [(s.symbol, "lift", s) for s in lifted
-                                                          if s.symbol.group == ACTION]
-        for sym, how, src in inner:
-            for w in _WRAPPERS:
+        # The best-supported own actions (per kind) are wrapped and sequenced; the model scores all of them.
+        by_kind: dict[str, list[Candidate]] = {}
+        for c in sorted(made, key=lambda c: (-_support(c), str(c.symbol))):
+            by_kind.setdefault(c.symbol.kind, []).append(c)
+        own = [c for cs in by_kind.values() for c in cs[:2]]
+        own = sorted(own, key=lambda c: (-_support(c), str(c.symbol)))[:2 * TOP_ACTIONS]
+        inner = [(c.symbol, "own") for c in own] + [(s.symbol, "lift") for s in lifted if s.symbol.group == ACTION]
+        for sym, how in inner:
+            for w in ("whenever", "repeat"):
                 if self.adm is not None and not self.adm.allows_kind(w):
                     continue
                 feats = [f"wrap:{w}", f"wrap:{how}", f"wrap:{w}:{sym.kind}"]
-                if senses and w == "whenever":
-                    feats.append("wrap:whenever_sense")
-                if senses and any(s.symbol.get("object") == sym.get("object") for s in senses):
-                    feats.append("wrap:sense_same_obj")
+                if senses:
+                    feats.append(f"wrap:{w}_sense")
+                    if any(s.symbol.get("object") == sym.get("object") for s in senses):
+                        feats.append("wrap:sense_same_obj")
                 self.add(Symbol(w, (("rule", sym),)), feats)
             for st in states:
-                self.add(Symbol("until", (("rule", Symbol("never", (("rule", sym),))), ("state", st.symbol))),
-                         ["until:never", f"until:{how}"])
                 self.add(Symbol("until", (("rule", sym), ("state", st.symbol))), ["until:plain", f"until:{how}"])
-        for a in arms:
-            self.add(Symbol("never", (("rule", a.symbol),)), ["wrap:never_arm"])
+        for pattern, feats in self.never_patterns():
+            self.add(Symbol("never", (("rule", pattern),)), feats)
+            for st in states:
+                self.add(Symbol("until", (("rule", Symbol("never", (("rule", pattern),))), ("state", st.symbol))),
+                         ["until:never"] + feats)
         # sequences between own actions and lifted instructions (conjoined VPs, before/after clauses)
         firsts = [(c.symbol, "own", None) for c in own] + [(s.symbol, "lift", s) for s in lifted]
         for (x, hx, sx), (y, hy, sy) in itertools.permutations(firsts, 2):
@@ -578,9 +626,28 @@ class Generator:
                 for r in self.of_group(REGION, max_depth=3):
                     self.add(Symbol("state", (("object", s.symbol), ("region", r.symbol))),
                              ["state:o_before_r" if s.span[1] <= r.span[0] else "state:o_after_r"])
-        for m in _MARKERS:
-            if any(s.symbol.kind == m for s in self.desc):
-                self.add(Symbol(m), ["marker:desc"])
+
+    def never_patterns(self) -> list[tuple[Symbol, list[str]]]:
+        """Safety patterns from the phrase's parts: never pick X, never put X (in R), never use an arm."""
+        out: list[tuple[Symbol, list[str]]] = []
+        objs = [s for s in self.desc if s.symbol.group in (OBJECT, SET) and s.symbol.kind not in ("table",)
+                and (s.symbol.kind != "object" or self.world.get(s.symbol.id).is_cube)][:4]
+        regs = self.of_group(REGION)[:3]
+        for o in objs:
+            out.append((Symbol.make("pick", object=o.symbol), ["nev:pick", f"nev:o_{o.symbol.group}"]))
+            out.append((Symbol.make("place", object=o.symbol), ["nev:place_o", f"nev:o_{o.symbol.group}"]))
+            for r in regs:
+                if isinstance(r.symbol.get("ref"), Symbol) and r.symbol["ref"] == o.symbol:
+                    continue
+                out.append((Symbol.make("place", object=o.symbol, region=r.symbol),
+                            ["nev:place_or", f"nev:r_{r.symbol.kind}", f"nev:o_{o.symbol.group}"]))
+            out.append((Symbol.make("place", object=o.symbol, region=region_sym("on", TABLE)),
+                        ["nev:place_table"]))
+        for r in regs:
+            out.append((Symbol.make("place", region=r.symbol), ["nev:place_r", f"nev:r_{r.symbol.kind}"]))
+        for a in self.of_group(ARM):
+            out.append((a.symbol, ["nev:arm"]))
+        return out
 
 
 def _support(c: Candidate) -> int:

@@ -107,13 +107,25 @@ def advance(ctx: Context, index: int, root: Iterable[Symbol], text: str = "") ->
         new_last = replace(last, symbol=fixed, corrected_by=last.corrected_by + (index,))
         mentions = tuple((index, e) for e in entities([fixed]))
         return Context(ctx.instructions[:-1] + (new_last,), mentions, ctx.cancelled, seen, ctx.unresolved)
-    instructions = sorted((s for s in root if s.kind in INSTRUCTION_KINDS), key=str)
+    instructions = sorted((s for s in root if s.kind in INSTRUCTION_KINDS), key=instruction_order)
     markers = frozenset(s.kind for s in root if s.kind in MARKER_KINDS)
     if not instructions:
         return replace(ctx, sentences_seen=seen)
     new = tuple(Instruction(s, index, text, markers) for s in instructions)
     mentions = tuple((index, e) for e in entities(instructions))
     return Context(ctx.instructions + new, mentions, ctx.cancelled, seen, ctx.unresolved)
+
+
+#: How instructions of one sentence are ordered: a root grounding is a set, so its order is canonical.
+#: Picks come before placements ("pick it up and put it in the bin"); instructions over "the rest" come
+#: after the ones that name cubes, so "the rest" means what the others left.
+_KIND_ORDER = {"pick": 0, "place": 1, "stack": 2, "unstack": 3, "sort": 4, "sequence": 5, "whenever": 6,
+               "repeat": 7, "until": 8, "never": 9}
+
+
+def instruction_order(sym: Symbol) -> tuple:
+    uses_rest = any(s.kind == "rest" for s in sym.walk())
+    return (uses_rest, _KIND_ORDER.get(sym.kind, 10), str(sym))
 
 
 def apply_correction(target: Symbol, correction: Symbol) -> Symbol:

@@ -156,6 +156,14 @@ class Dataset:
     y: np.ndarray
     weight: np.ndarray
 
+    def __post_init__(self) -> None:
+        Q = self.Q
+        self.rows = np.repeat(np.arange(Q.shape[0]), np.diff(Q.indptr))      # candidate of each nonzero
+        self.nz_phrase = self.phrase[self.rows]                               # phrase of each nonzero
+        n_ph, n_c = self.L.shape[0], Q.shape[0]
+        self.P = sp.csr_matrix((np.ones(n_c), (self.phrase, np.arange(n_c))), shape=(n_ph, n_c))
+        self.LT = self.L.T.tocsr()
+
     @property
     def shape(self) -> tuple[int, int]:
         return self.L.shape[1], self.Q.shape[1]
@@ -165,35 +173,52 @@ def objective(theta: np.ndarray, data: Dataset, l2: float) -> tuple[float, np.nd
     """Negative L2-regularized conditional log-likelihood and its gradient (flattened W)."""
     nl, nq = data.shape
     W = theta.reshape(nl, nq)
-    M = np.asarray(data.L @ W)                      # phrases x sym
+    M = np.asarray(data.L @ W)                                    # phrases x sym: L @ W once per phrase
     Q = data.Q
-    rows = np.repeat(np.arange(Q.shape[0]), np.diff(Q.indptr))
-    z = np.zeros(Q.shape[0])
-    np.add.at(z, rows, M[data.phrase[rows], Q.indices])
-    # log-likelihood of labels under sigmoid(z), computed stably
+    z = np.bincount(data.rows, weights=M[data.nz_phrase, Q.indices], minlength=Q.shape[0])
     s = np.where(data.y > 0, z, -z)
-    ll = -np.logaddexp(0.0, -s)
-    value = -float(np.dot(data.weight, ll)) + 0.5 * l2 * float(np.dot(theta, theta))
-    p = 0.5 * (1.0 + np.tanh(0.5 * z))
-    r = data.weight * (p - data.y)                  # d(-ll)/dz
-    # gradient wrt W: sum_i r_i * L[phrase_i]^T Q_i  =  L^T (P^T diag(r) Q)
-    R = sp.csr_matrix((r[rows], (data.phrase[rows], Q.indices)), shape=(data.L.shape[0], nq))
-    G = (data.L.T @ R).toarray() if sp.issparse(data.L.T @ R) else np.asarray(data.L.T @ R)
-    grad = G.ravel() + l2 * theta
+    value = float(np.dot(data.weight, np.logaddexp(0.0, -s))) + 0.5 * l2 * float(np.dot(theta, theta))
+    r = data.weight * (0.5 * (1.0 + np.tanh(0.5 * z)) - data.y)  # d(-log-likelihood)/dz
+    # gradient: sum_i r_i L[phrase_i]^T Q_i = L^T (P (diag(r) Q))
+    Qr = sp.csr_matrix((r[data.rows], Q.indices, Q.indptr), shape=Q.shape)
+    G = data.LT @ (data.P @ Qr)
+    grad = np.asarray(G.todense()).ravel() + l2 * theta
     return value, grad
 
 
-def train_weights(data: Dataset, l2: float = 1.0, max_iter: int = 300, tol: float = 1e-6,
+def active_pairs(data: Dataset) -> tuple[np.ndarray, np.ndarray]:
+    """(ling, sym) index pairs that co-occur in some phrase's candidates: only these can move from zero."""
+    ones = sp.csr_matrix((np.ones(len(data.rows)), data.Q.indices, data.Q.indptr), shape=data.Q.shape)
+    G = (data.LT @ (data.P @ ones)).tocoo()
+    return G.row.astype(np.int64), G.col.astype(np.int64)
+
+
+def train_weights(data: Dataset, l2: float = 1.0, max_iter: int = 300, tol: float = 1e-5,
                   init: np.ndarray | None = None) -> tuple[np.ndarray, dict[str, Any]]:
-    """L-BFGS on the objective; returns W and optimizer statistics."""
+    """L-BFGS (scipy) on the objective, over the weights that can be nonzero; returns W and statistics.
+
+    Weights of (l, q) pairs that never co-occur get a zero gradient and stay at
+    zero under L2, so the optimizer only sees the active pairs: the same optimum,
+    with a parameter vector about a quarter of the size.
+    """
     from scipy.optimize import minimize
     nl, nq = data.shape
-    theta0 = np.zeros(nl * nq) if init is None else init.ravel().copy()
-    res = minimize(objective, theta0, args=(data, l2), jac=True, method="L-BFGS-B",
-                   options={"maxiter": max_iter, "gtol": tol, "maxcor": 10})
+    rows, cols = active_pairs(data)
+    flat = rows * nq + cols
+
+    def f(theta_active: np.ndarray) -> tuple[float, np.ndarray]:
+        theta = np.zeros(nl * nq)
+        theta[flat] = theta_active
+        value, grad = objective(theta, data, l2)
+        return value, grad[flat]
+
+    x0 = np.zeros(len(flat)) if init is None else init.ravel()[flat]
+    res = minimize(f, x0, jac=True, method="L-BFGS-B", options={"maxiter": max_iter, "gtol": tol, "maxcor": 10})
+    W = np.zeros(nl * nq)
+    W[flat] = res.x
     stats = {"iterations": int(res.nit), "evaluations": int(res.nfev), "objective": float(res.fun),
-             "converged": bool(res.success), "message": str(res.message)}
-    return res.x.reshape(nl, nq), stats
+             "parameters": int(len(flat)), "converged": bool(res.success), "message": str(res.message)}
+    return W.reshape(nl, nq), stats
 
 
 def sigmoid(z: np.ndarray) -> np.ndarray:

@@ -282,8 +282,6 @@ def _owns(tok, child) -> bool:
         if dep == "amod" and any(not g.is_punct for g in child.children if g.dep_ in ("prep", "npadvmod")):
             return False
         return True
-    if dep == "advmod" and tok.pos_ in _NOMINAL_POS | {"ADJ", "DET"} and not list(child.children):
-        return True  # "only the red one", "right next to"
     return False
 
 

@@ -443,8 +443,8 @@ def validate_symbol(sym: Symbol, world: World | None = None, text: str | None = 
 
 def _check_refs(sym: Symbol, world: World, where: str) -> None:
     ref = sym.get("ref")
-    if not isinstance(ref, Symbol):
-        return
+    if not isinstance(ref, Symbol) or ref.kind == "missing":
+        return  # a missing reference is reported by the task builder, naming its phrase
     if sym.kind == "in" and (ref.kind != "object" or not world.get(ref.id).is_bin):
         raise BadSymbol(f"{where}: in(...) needs a bin, not '{ref}'")
     if sym.kind == "on" and not (ref.kind == TABLE or (ref.kind == "object" and world.get(ref.id).is_cube)):

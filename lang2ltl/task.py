@@ -153,6 +153,8 @@ class _Builder:
         self.conditions: list[Condition] = []
         self.notes: list[str] = []
         self.mentioned: list[str] = []
+        #: Supports as the goals so far leave them, so "unstack the tower" after "build a tower" sees it.
+        self.support: dict[str, str] = {c.id: c.support for c in world.cubes}
         self.groups: list[tuple[int, list[int], frozenset[str]]] = []  # (sentence, goal indices, markers)
 
     # descriptions -------------------------------------------------------------
@@ -265,15 +267,13 @@ class _Builder:
                 tower.append(c)
             self.notes.append(f"[s{ins.sentence}] tower, bottom first: {', '.join(tower)}")
         elif k == "unstack":
-            f = self.world.facts
             moved: list[str] = []
             for c in objs:
                 if self.world.get(c).arrives_at_ms is not None:
                     continue
-                stack = f.stack(c)
-                above = stack[stack.index(c):]
+                above = self._column_from(c)
                 for x in reversed(above):
-                    if x not in moved and self.world.get(x).support != TABLE:
+                    if x not in moved and self.support.get(x) != TABLE:
                         moved.append(x)
             for x in moved:
                 out.append(self._goal("place", x, TABLE, arm, ins, released_by))
@@ -282,9 +282,21 @@ class _Builder:
         self.mentioned.extend(objs)
         return out
 
+    def _column_from(self, cube: str) -> list[str]:
+        """``cube`` and the cubes resting on it, bottom up, in the supports the goals so far leave."""
+        on_top = {v: k for k, v in self.support.items()}
+        out = [cube]
+        while out[-1] in on_top and len(out) <= len(self.support):
+            out.append(on_top[out[-1]])
+        return out
+
     def _goal(self, kind: str, cube: str, target: str | None, arm: str | None, ins: Instruction,
               released_by: str | None) -> int:
         conditional = self.world.get(cube).arrives_at_ms is not None
+        if kind == "place" and target is not None:
+            self.support[cube] = target
+        elif kind == "hold":
+            self.support[cube] = "held"
         self.goals.append({"id": f"g{len(self.goals)}", "kind": kind, "cube": cube, "target": target,
                            "arm": arm, "ins": ins, "conditional": conditional, "after": set(),
                            "released_by": released_by})

@@ -72,15 +72,25 @@ def align(text: str, sent: Sentence, annotated: Sequence[tuple[tuple[int, int], 
     ann_chars = [_chars(text, span) for span, _ in annotated]
     for p in sent.phrases:
         pc = _chars(text, p.span if p.parent is not None else sentence_span)
+        # A phrase's own words also count: spaCy often hangs a modifier under a one-word
+        # phrase ("red in left bin"), and the annotator's span is then just the word.
+        own = set()
+        for i in p.words:
+            t = sent.tokens[i]
+            own |= _chars(text, (t.start, t.end)) if t.pos != "PUNCT" else set()
         for j, (span, _) in enumerate(annotated):
             if p.parent is None and span == sentence_span:
                 pairs.append((2.0, p.id, j))
                 continue
-            inter = len(pc & ann_chars[j])
-            if inter:
-                jac = inter / len(pc | ann_chars[j])
-                if jac >= ALIGN_MIN:
-                    pairs.append((jac, p.id, j))
+            a = ann_chars[j]
+            inter = len(pc & a)
+            if not inter:
+                continue
+            jac = inter / len(pc | a)
+            if own:
+                jac = max(jac, 0.95 * len(own & a) / len(own | a))
+            if jac >= ALIGN_MIN:
+                pairs.append((jac, p.id, j))
     pairs.sort(key=lambda x: -x[0])
     used_p, used_a = set(), set()
     gold = {}
@@ -173,7 +183,7 @@ def build_examples(data: Sequence[AlignedSentence], anchors: dict[str, frozenset
             view = views[p.id]
             plex = PhraseLexicon(view.content_words, anchors, lexicon, cache)
             desc = _sources(a.sentence, views, p, a.gold)
-            cands = Generator(wf, a.context, plex, view.type, view.span, desc).generate()
+            cands = Generator(wf, a.context, plex, view.type, view.span, desc, None, p.parent is None).generate()
             gold = a.gold[p.id]
             have = {c.symbol for c in cands}
             b.unreachable += len(gold - have)

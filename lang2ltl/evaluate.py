@@ -1,0 +1,152 @@
+"""Scoring a grounder on corpus entries: exact match, outcomes, per phrase and phenomenon, and time.
+
+* **Sentence exact match**: every root grounding of the sentence is right
+  (the predicted root symbol set equals the annotated one), with the corpus's
+  segmentation; also with spaCy's own, where a gold sentence counts only if one
+  predicted sentence covers it alone.
+* **Monologue exact match**: every sentence of the monologue is right.
+* **Final-state match**: the predicted groundings, compiled, synthesized and run
+  by the symbolic executor, give the expected outcome (the final state, the
+  conflicting sentences, or the missing object).
+* **Per phrase**: aligned phrases whose symbol set is right.
+* **Per phenomenon**: sentence exact match among the sentences that show it.
+* **Time**: grounding and parse milliseconds per sentence (median, p95).
+"""
+from __future__ import annotations
+
+import statistics
+from collections import defaultdict
+from dataclasses import dataclass, field
+from typing import Any, Callable, Sequence
+
+from .errors import Lang2LtlError
+from .infer import Grounder
+from .parse import Parser
+from .symbols import parse_symbol
+from .task import MissingObject
+
+
+@dataclass
+class EvalReport:
+    sentence_accuracy: float = 0.0
+    sentence_accuracy_spacy: float = 0.0
+    monologue_accuracy: float = 0.0
+    final_state_accuracy: float = 0.0
+    phrase_accuracy: float = 0.0
+    phenomena: dict[str, dict[str, float]] = field(default_factory=dict)
+    by_task: dict[str, float] = field(default_factory=dict)
+    median_ground_ms: float = 0.0
+    p95_ground_ms: float = 0.0
+    median_parse_ms: float = 0.0
+    sentences: int = 0
+    monologues: int = 0
+    unaligned_spans: int = 0
+    factor_evaluations: int = 0
+    errors: list[dict[str, Any]] = field(default_factory=list)
+
+    def to_json(self) -> dict[str, Any]:
+        return {k: (round(v, 4) if isinstance(v, float) else v) for k, v in self.__dict__.items()}
+
+
+def _pct(values: Sequence[float], q: float) -> float:
+    if not values:
+        return 0.0
+    v = sorted(values)
+    return v[min(len(v) - 1, int(round(q * (len(v) - 1))))]
+
+
+def outcome_matches(entry, world, roots, texts) -> bool:
+    """Whether predicted root groundings produce the entry's expected outcome."""
+    from .pipeline import evaluate as run_pipeline
+    exp = entry.expected
+    try:
+        out = run_pipeline(world, roots, texts, None, find_core=exp.unrealizable is not None, check=False)
+    except MissingObject:
+        return exp.missing_object is not None
+    except Lang2LtlError:
+        return False
+    if exp.missing_object is not None:
+        return False
+    if exp.unrealizable is not None:
+        return out.realizable is False and sorted(out.core) == sorted(exp.unrealizable)
+    if not out.realizable or out.run is None:
+        return False
+    got = out.run.final_state
+    return all(got.get(k) == v for k, v in exp.final_state.items() if k in got) and \
+        set(got) <= set(exp.final_state)
+
+
+def evaluate_entries(grounder: Grounder, entries: Sequence, parser: Parser | None = None, outcomes: bool = True,
+                     spacy_segmentation: bool = True, progress: Callable[[], None] | None = None) -> EvalReport:
+    from corpora.stats import sentence_phenomena
+    from .train import align
+    parser = parser or Parser()
+    rep = EvalReport()
+    sent_ok = mono_ok = fs_ok = 0
+    ph_ok = ph_n = 0
+    spacy_ok = 0
+    ground_ms, parse_ms = [], []
+    phen: dict[str, list[int]] = defaultdict(list)
+    task_ok: dict[str, list[int]] = defaultdict(list)
+    for e in entries:
+        world = e.world()
+        parse = parser.parse(e.text, [s.span for s in e.sentences])
+        groundings, results = grounder.ground(parse, world)
+        all_ok = True
+        for i, (r, ann) in enumerate(zip(results, e.sentences)):
+            gold_root = frozenset(parse_symbol(t, world) for t in ann.root.symbols)
+            ok = r.root == gold_root
+            sent_ok += ok
+            all_ok &= ok
+            task_ok[e.task].append(int(ok))
+            ground_ms.append(r.ground_ms)
+            parse_ms.append(r.sentence.parse_ms)
+            rep.factor_evaluations += r.factor_evaluations
+            for name in sentence_phenomena(e, i):
+                phen[name].append(int(ok))
+            annotated = [(p.span, tuple(parse_symbol(t, world) for t in p.symbols)) for p in ann.phrases]
+            gold, unmatched = align(e.text, r.sentence, annotated, ann.span)
+            rep.unaligned_spans += unmatched
+            for pid, syms in gold.items():
+                ph_n += 1
+                ph_ok += r.phrases.get(pid, frozenset()) == syms
+            if not ok and len(rep.errors) < 400:
+                rep.errors.append({"id": e.id, "sentence": i, "text": e.sentence_text(i),
+                                   "gold": sorted(map(str, gold_root)), "predicted": sorted(map(str, r.root))})
+            rep.sentences += 1
+        mono_ok += all_ok
+        if outcomes:
+            texts = [e.sentence_text(i) for i in range(len(e.sentences))]
+            fs_ok += outcome_matches(e, world, [r.root for r in results], texts)
+        if spacy_segmentation:
+            spacy_ok += _spacy_segmented(grounder, parser, e, world)
+        rep.monologues += 1
+        if progress is not None:
+            progress()
+    n = max(1, rep.sentences)
+    rep.sentence_accuracy = sent_ok / n
+    rep.sentence_accuracy_spacy = spacy_ok / n if spacy_segmentation else 0.0
+    rep.monologue_accuracy = mono_ok / max(1, rep.monologues)
+    rep.final_state_accuracy = fs_ok / max(1, rep.monologues) if outcomes else 0.0
+    rep.phrase_accuracy = ph_ok / max(1, ph_n)
+    rep.phenomena = {k: {"sentences": len(v), "accuracy": round(sum(v) / len(v), 4)} for k, v in sorted(phen.items())}
+    rep.by_task = {k: round(sum(v) / len(v), 4) for k, v in sorted(task_ok.items())}
+    rep.median_ground_ms = statistics.median(ground_ms) if ground_ms else 0.0
+    rep.p95_ground_ms = _pct(ground_ms, 0.95)
+    rep.median_parse_ms = statistics.median(parse_ms) if parse_ms else 0.0
+    return rep
+
+
+def _spacy_segmented(grounder: Grounder, parser: Parser, entry, world) -> int:
+    """Sentences right when spaCy segments the text itself (a gold sentence must map to one predicted one)."""
+    parse = parser.parse(entry.text)
+    _, results = grounder.ground(parse, world)
+    ok = 0
+    for ann in entry.sentences:
+        gold_root = frozenset(parse_symbol(t, world) for t in ann.root.symbols)
+        a0, a1 = ann.span
+        match = [r for r in results if r.sentence.span[0] <= a0 + 1 and r.sentence.span[1] >= a1 - 1
+                 and (r.sentence.span[1] - r.sentence.span[0]) <= (a1 - a0) + 2]
+        if len(match) == 1 and match[0].root == gold_root:
+            ok += 1
+    return ok
