@@ -1,0 +1,267 @@
+"""Bit-blasting a :class:`~ltl.spec.Spec` onto BDDs (``dd.cudd``, else ``dd.autoref``).
+
+Each Boolean is one BDD variable and each integer ``x: lo...hi`` is ``nbits`` variables
+holding ``x - lo`` in binary, little endian, named like slugs' bits (``x@0``, ``x@1``...).
+Every bit has a current copy ``b`` and a next copy ``b'``, declared *adjacent* (current,
+next, current, next, ...), which keeps the transition relations small and makes
+priming a cheap swap of neighbouring levels; CUDD's dynamic reordering (sifting) then
+moves the pairs.
+
+Integer arithmetic is exact: ``+`` is a ripple-carry adder that grows by one bit, and
+comparisons zero-extend both sides. The implicit range of an integer (see
+:mod:`ltl.spec`) is :meth:`Encoding.range_constraint`; the game adds it to the owner's
+init and trans.
+"""
+from __future__ import annotations
+
+import logging
+from typing import Any, Iterable, Mapping, Sequence
+
+from .formula import (Add, And, Bit, Compare, Const, Formula, Iff, Implies, IntVar, Not, Num, Or, Var,
+                      Xor, iter_nodes, to_infix)
+from .spec import Spec, Variable
+
+logger = logging.getLogger(__name__)
+
+try:  # CUDD backend from the dd wheel; the pure-Python one is a slow fallback.
+    import dd.cudd as _backend
+    BACKEND = "cudd"
+except ImportError:  # pragma: no cover - the wheel ships CUDD
+    import dd.autoref as _backend  # type: ignore[no-redef]
+    BACKEND = "autoref"
+    logger.warning("dd.cudd is not available; using the slow pure-Python dd.autoref backend")
+
+BDDNode = Any  # dd.cudd.Function or dd.autoref.Function
+
+
+def new_manager(memory_bytes: int | None = None) -> Any:
+    """A BDD manager that starts small and may grow to ``memory_bytes``.
+
+    CUDD's start-up cost grows with the memory it is told about (about 6 ms for 2 GiB,
+    0.3 ms for 64 MiB), which matters for the many small robot specs, so the manager is
+    created small and then allowed to grow (default limit: 2 GiB, or a quarter of
+    physical memory if that is less).
+    """
+    if BACKEND != "cudd":  # pragma: no cover
+        return _backend.BDD()
+    if memory_bytes is None:
+        try:
+            from dd import _utils
+            total = _utils.total_memory()
+        except Exception:  # noqa: BLE001 - memory probing is best effort
+            total = None
+        memory_bytes = min(2 * 2**30, total // 4) if total else 2**30
+    bdd = _backend.BDD(memory_estimate=min(memory_bytes, 2**26), initial_cache_size=2**12)
+    bdd.configure(max_memory=memory_bytes, loose_up_to=max(memory_bytes // 160, 2**16))
+    return bdd
+
+
+def and_exists(u: BDDNode, v: BDDNode, qvars: Iterable[str]) -> BDDNode:
+    """``exists qvars. u & v`` in one CUDD pass (no intermediate conjunction)."""
+    if BACKEND == "cudd":
+        return _backend.and_exists(u, v, qvars)
+    return u.bdd.exist(qvars, u & v)  # pragma: no cover
+
+
+def or_forall(u: BDDNode, v: BDDNode, qvars: Iterable[str]) -> BDDNode:
+    """``forall qvars. u | v`` in one CUDD pass."""
+    if BACKEND == "cudd":
+        return _backend.or_forall(u, v, qvars)
+    return u.bdd.forall(qvars, u | v)  # pragma: no cover
+
+
+def restrict(bdd: Any, values: Mapping[str, bool], u: BDDNode) -> BDDNode:
+    """``u`` with the named bits fixed (like ``bdd.let``), and a no-op for no bits."""
+    return bdd.let(dict(values), u) if values else u
+
+
+class Encoding:
+    """The variables of ``spec`` as BDD bits, and a memoised formula-to-BDD translation."""
+
+    def __init__(self, spec: Spec, bdd: Any | None = None):
+        self.spec = spec
+        self.bdd = bdd if bdd is not None else new_manager()
+        #: variable name -> its current-state bit names, least significant first
+        self.bits: dict[str, list[str]] = {}
+        self.vars: dict[str, Variable] = {v.name: v for v in spec.variables}
+        self.pre_in: list[str] = []
+        self.pre_out: list[str] = []
+        for owner, vars_ in ((self.pre_in, spec.env_vars), (self.pre_out, spec.sys_vars)):
+            for v in vars_:
+                names = [v.name] if v.is_bool else [f"{v.name}@{i}" for i in range(v.nbits)]
+                self.bits[v.name] = names
+                owner.extend(names)
+        for name in self.pre_in + self.pre_out:
+            self.bdd.add_var(name)
+            self.bdd.add_var(name + "'")
+        self.post_in = [b + "'" for b in self.pre_in]
+        self.post_out = [b + "'" for b in self.pre_out]
+        self.pre = self.pre_in + self.pre_out
+        self.post = self.post_in + self.post_out
+        self.prime_map = dict(zip(self.pre, self.post))
+        self.unprime_map = dict(zip(self.post, self.pre))
+        self._memo: dict[tuple[int, Formula], BDDNode] = {}
+
+    # ------------------------------------------------------------ renaming
+    def prime(self, u: BDDNode) -> BDDNode:
+        """``u`` over current bits, moved to next bits (``u`` must not mention next bits)."""
+        if BACKEND == "cudd":
+            return self.bdd._swap(u, self.prime_map)
+        return self.bdd.let(self.prime_map, u)  # pragma: no cover
+
+    def unprime(self, u: BDDNode) -> BDDNode:
+        """``u`` over next bits, moved to current bits (``u`` must not mention current bits)."""
+        if BACKEND == "cudd":
+            return self.bdd._swap(u, self.prime_map)
+        return self.bdd.let(self.unprime_map, u)  # pragma: no cover
+
+    # ------------------------------------------------------------ formulas
+    def formula(self, f: Formula) -> BDDNode:
+        """The BDD of a temporal-free formula (memoised per node)."""
+        key = (id(f), f)
+        hit = self._memo.get(key)
+        if hit is not None:
+            return hit
+        bdd = self.bdd
+        vals: dict[int, Any] = {}
+        for node in iter_nodes(f):
+            k = [vals[id(c)] for c in node.children()]
+            if isinstance(node, Const):
+                r: Any = bdd.true if node.value else bdd.false
+            elif isinstance(node, Var):
+                r = bdd.var(node.name + ("'" if node.primed else ""))
+            elif isinstance(node, Bit):
+                r = bdd.var(self.bits[node.name][node.index] + ("'" if node.primed else ""))
+            elif isinstance(node, IntVar):
+                var = self.vars[node.name]
+                suffix = "'" if node.primed else ""
+                r = ([bdd.var(b + suffix) for b in self.bits[node.name]], var.lo)
+            elif isinstance(node, Num):
+                r = ([], node.value)
+            elif isinstance(node, Add):
+                (xa, ca), (xb, cb) = k
+                r = (self._add(xa, xb), ca + cb)
+            elif isinstance(node, Compare):
+                r = self._compare(node.op, k[0], k[1])
+            elif isinstance(node, Not):
+                r = ~k[0]
+            elif isinstance(node, And):
+                r = k[0]
+                for x in k[1:]:
+                    r = r & x
+            elif isinstance(node, Or):
+                r = k[0]
+                for x in k[1:]:
+                    r = r | x
+            elif isinstance(node, Xor):
+                r = k[0]
+                for x in k[1:]:
+                    r = bdd.apply("xor", r, x)
+            elif isinstance(node, Implies):
+                r = ~k[0] | k[1]
+            elif isinstance(node, Iff):
+                r = bdd.apply("equiv", k[0], k[1])
+            else:
+                raise ValueError(f"cannot encode {type(node).__name__}: {to_infix(node)}")
+            vals[id(node)] = r
+        result = vals[id(f)]
+        self._memo[key] = result
+        return result
+
+    def _const_bits(self, c: int) -> list[BDDNode]:
+        out = []
+        while c:
+            out.append(self.bdd.true if c & 1 else self.bdd.false)
+            c >>= 1
+        return out
+
+    def _add(self, xs: Sequence[BDDNode], ys: Sequence[BDDNode]) -> list[BDDNode]:
+        """Ripple-carry sum of two unsigned bit vectors (one bit wider)."""
+        bdd = self.bdd
+        false = bdd.false
+        n = max(len(xs), len(ys))
+        carry = false
+        out = []
+        for i in range(n):
+            a = xs[i] if i < len(xs) else false
+            b = ys[i] if i < len(ys) else false
+            half = bdd.apply("xor", a, b)
+            out.append(bdd.apply("xor", half, carry))
+            carry = (a & b) | (carry & half)
+        out.append(carry)
+        return out
+
+    def _compare(self, op: str, left: tuple[list, int], right: tuple[list, int]) -> BDDNode:
+        (xa, ca), (xb, cb) = left, right
+        # Move the constants to one side so both sides are unsigned bit vectors.
+        d = ca - cb
+        if d > 0:
+            xa = self._add(xa, self._const_bits(d))
+        elif d < 0:
+            xb = self._add(xb, self._const_bits(-d))
+        if op in (">", ">="):
+            xa, xb = xb, xa
+            op = "<" if op == ">" else "<="
+        n = max(len(xa), len(xb))
+        false = self.bdd.false
+        xa = list(xa) + [false] * (n - len(xa))
+        xb = list(xb) + [false] * (n - len(xb))
+        bdd = self.bdd
+        if op in ("=", "!="):
+            eq = bdd.true
+            for a, b in zip(xa, xb):
+                eq &= bdd.apply("equiv", a, b)
+            return eq if op == "=" else ~eq
+        # Least significant bit first: the most significant differing bit decides.
+        r = bdd.true if op == "<=" else bdd.false
+        for a, b in zip(xa, xb):
+            r = (~a & b) | (bdd.apply("equiv", a, b) & r)
+        return r
+
+    def range_constraint(self, var: Variable, primed: bool) -> BDDNode:
+        """``var - lo <= hi - lo`` on its bits (TRUE when every bit pattern is a value)."""
+        if var.is_bool or var.size == 2 ** var.nbits:
+            return self.bdd.true
+        suffix = "'" if primed else ""
+        bits = [self.bdd.var(b + suffix) for b in self.bits[var.name]]
+        return self._compare("<=", (bits, 0), (self._const_bits(var.hi - var.lo), 0))
+
+    def ranges(self, vars_: Iterable[Variable], primed: bool) -> BDDNode:
+        u = self.bdd.true
+        for v in vars_:
+            u &= self.range_constraint(v, primed)
+        return u
+
+    # ------------------------------------------------------------ valuations
+    def state_bits(self, values: Mapping[str, bool | int], names: Iterable[str], primed: bool = False
+                   ) -> dict[str, bool]:
+        """Bit assignment for variable ``values`` (bools or ints) of the variables ``names``."""
+        suffix = "'" if primed else ""
+        out: dict[str, bool] = {}
+        for name in names:
+            var = self.vars[name]
+            val = values[name]
+            if var.is_bool:
+                out[name + suffix] = bool(val)
+            else:
+                off = int(val) - var.lo
+                for i, b in enumerate(self.bits[name]):
+                    out[b + suffix] = bool((off >> i) & 1)
+        return out
+
+    def decode(self, bits: Mapping[str, bool], names: Iterable[str], primed: bool = False
+               ) -> dict[str, bool | int]:
+        """Variable values from a bit assignment (missing bits read as 0)."""
+        suffix = "'" if primed else ""
+        out: dict[str, bool | int] = {}
+        for name in names:
+            var = self.vars[name]
+            if var.is_bool:
+                out[name] = bool(bits.get(name + suffix, False))
+            else:
+                off = 0
+                for i, b in enumerate(self.bits[name]):
+                    if bits.get(b + suffix, False):
+                        off |= 1 << i
+                out[name] = var.lo + off
+        return out

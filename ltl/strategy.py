@@ -1,0 +1,173 @@
+"""A winning strategy from the fixpoint iterates, and the moves it makes.
+
+Strategy extraction follows Bloem et al., JCSS 2012, Sec. 5 (and slugs'
+``extensionExtractExplicitStrategy.hpp``): a strategy state is a valuation plus the
+index ``j`` of the system goal being pursued. For goal ``j`` the iterates of the last
+fixpoint pass give transition sets, in the order they were found::
+
+    T(j, r, i) = sys_trans & ((J_j & Z') | Y(j, r)' | (!E_i & X(j, r, i)'))
+
+and the strategy relation ``S_j`` takes, for each state and next input, the *first*
+``T(j, r, i)`` that has a move. Along any play the rank ``(r, i)`` never increases, and
+while it stays put the environment misses goal ``E_i``, so either the environment
+breaks an assumption or ``J_j`` is reached; then ``j`` advances (past every goal the
+same transition also meets, slugs' "stuttering avoidance").
+
+Determinism: among the moves ``S_j`` allows, an output bit keeps its current value
+when it can (bits in declaration order, integers least significant bit first);
+initial outputs prefer 0/FALSE the same way. :meth:`Strategy.moves` applies this rule to
+all next inputs of a state at once (symbolically) and :meth:`Strategy.successor` to one;
+they agree, so explicit and symbolic controllers behave identically.
+"""
+from __future__ import annotations
+
+import logging
+from typing import Any, Iterator, Mapping, Sequence
+
+from .encoding import BDDNode, and_exists, restrict
+from .fixpoint import Iterates
+from .game import Game
+
+logger = logging.getLogger(__name__)
+
+Bits = tuple[bool, ...]  # values of ``enc.pre`` (current bits) in order
+
+
+class Strategy:
+    """Per-goal strategy relations ``S_j(pre, post)`` and the initial states."""
+
+    def __init__(self, game: Game, iterates: Iterates):
+        self.game = game
+        self.enc = game.enc
+        self.bdd = game.bdd
+        self.winning = iterates.z
+        enc, bdd = self.enc, self.bdd
+        zp = enc.prime(iterates.z)
+        self.relations: list[BDDNode] = []
+        for j, goal in enumerate(game.sys_live):
+            live = goal & zp
+            covered = bdd.false
+            rel = bdd.false
+            for y, xs in iterates.layers[j]:
+                target = live | enc.prime(y)
+                for i, x in enumerate(xs):
+                    paths = game.sys_trans & (target | (enc.prime(x) & ~game.env_live[i]))
+                    new = bdd.exist(enc.post_out, paths) & ~covered
+                    if new == bdd.false:
+                        continue
+                    rel |= new & paths
+                    covered |= new
+            self.relations.append(rel)
+        if game.robotics_init:
+            self.init = game.env_init & game.sys_init
+        else:
+            self.init = self._prefer(game.sys_init & iterates.z, enc.pre_out, None) & game.env_init
+        self._pre_set = set(enc.pre)
+        self._post_set = set(enc.post)
+        self._in_set = set(enc.post_in)
+
+    @property
+    def num_goals(self) -> int:
+        return len(self.relations)
+
+    # ------------------------------------------------------------ determinisation
+    def _prefer(self, rel: BDDNode, bits: Sequence[str], current: Mapping[str, bool] | None) -> BDDNode:
+        """``rel`` made a function of everything but ``bits``: each bit in order keeps its
+        preferred value (``current[bit]`` for next bits, FALSE for initial ones) if possible."""
+        bdd = self.bdd
+        support = bdd.support(rel)
+        live = [b for b in bits if b in support]
+        for k, b in enumerate(live):
+            pref = current[self.enc.unprime_map.get(b, b)] if current is not None else False
+            lit = bdd.var(b) if pref else ~bdd.var(b)
+            can = and_exists(rel, lit, live[k + 1:]) if k + 1 < len(live) else restrict(bdd, {b: pref}, rel)
+            rel = rel & bdd.ite(can, lit, ~lit)
+        # Bits the relation does not mention keep their preferred value too.
+        fixed = {b: (current[self.enc.unprime_map.get(b, b)] if current is not None else False)
+                 for b in bits if b not in support}
+        if fixed:
+            rel = rel & bdd.cube(fixed)
+        return rel
+
+    # ------------------------------------------------------------ initial states
+    def initial_states(self) -> Iterator[Bits]:
+        """Every initial state of the strategy, in a deterministic order."""
+        enc = self.enc
+        for a in self.bdd._pick_iter(self.init, care_vars=self._pre_set):
+            yield tuple(a[b] for b in enc.pre)
+
+    def initial_for(self, in_bits: Mapping[str, bool], out_bits: Mapping[str, bool] | None = None) -> Bits | None:
+        """The initial state for these current-input bits (and outputs, if given), or None."""
+        bdd, enc = self.bdd, self.enc
+        u = restrict(bdd, dict(in_bits), self.init) if in_bits else self.init
+        if out_bits is not None:
+            u = restrict(bdd, dict(out_bits), u) if out_bits else u
+            return tuple({**in_bits, **out_bits}[b] for b in enc.pre) if u == bdd.true else None
+        if u == bdd.false:
+            return None
+        u = self._prefer(u, enc.pre_out, None)
+        a = bdd.pick(u, care_vars=set(enc.pre_out)) or {}
+        full = {**in_bits, **a}
+        return tuple(full.get(b, False) for b in enc.pre)
+
+    # ------------------------------------------------------------ moves
+    def _state_rel(self, state: Bits, j: int) -> tuple[BDDNode, dict[str, bool]]:
+        cur = dict(zip(self.enc.pre, state))
+        bdd = self.bdd
+        rel = restrict(bdd, cur, self.relations[j]) & restrict(bdd, cur, self.game.env_trans)
+        return rel, cur
+
+    def moves(self, state: Bits, j: int) -> Iterator[tuple[Bits, int]]:
+        """Every ``(next state, next goal)`` for the next inputs the environment may choose."""
+        enc, bdd = self.enc, self.bdd
+        rel, cur = self._state_rel(state, j)
+        if rel == bdd.false:
+            return
+        stay_cube = {b + "'": cur[b] for b in enc.pre_out}
+        stay_inputs = restrict(bdd, stay_cube, rel) if stay_cube else rel
+        det = rel & bdd.cube(stay_cube) & stay_inputs if stay_cube else rel
+        rest = rel & ~stay_inputs
+        if rest != bdd.false:
+            det = det | self._prefer(rest, enc.post_out, cur)
+        goal = restrict(bdd, cur, self.game.sys_live[j])
+        for part, hit in ((det & goal, True), (det & ~goal, False)):
+            if part == bdd.false:
+                continue
+            for a in bdd._pick_iter(part, care_vars=self._post_set):
+                nxt = tuple(a[b] for b in enc.post)
+                yield nxt, (self._advance(cur, a, j) if hit else j)
+
+    def successor(self, state: Bits, j: int, in_bits: Mapping[str, bool]) -> tuple[Bits, int] | None:
+        """The move for one next input (primed bit names), or None if it has no move."""
+        enc, bdd = self.enc, self.bdd
+        rel, cur = self._state_rel(state, j)
+        rel = restrict(bdd, dict(in_bits), rel)
+        if rel == bdd.false:
+            return None
+        stay_cube = {b + "'": cur[b] for b in enc.pre_out}
+        if stay_cube and restrict(bdd, stay_cube, rel) != bdd.false:
+            out = stay_cube
+        else:
+            det = self._prefer(rel, enc.post_out, cur)
+            out = bdd.pick(det, care_vars=set(enc.post_out)) or {}
+        a = {**in_bits, **out}
+        nxt = tuple(a.get(b, False) for b in enc.post)
+        hit = restrict(bdd, {**cur, **a}, self.game.sys_live[j]) == bdd.true
+        return nxt, (self._advance(cur, a, j) if hit else j)
+
+    def _advance(self, cur: Mapping[str, bool], post: Mapping[str, bool], j: int) -> int:
+        """Next goal after a transition that meets goal ``j``: skip goals it also meets."""
+        n = self.num_goals
+        nxt = (j + 1) % n
+        full = None
+        while nxt != j:
+            if full is None:
+                full = {**cur, **post}
+            if restrict(self.bdd, full, self.game.sys_live[nxt]) != self.bdd.true:
+                break
+            nxt = (nxt + 1) % n
+        return nxt
+
+    def env_allows(self, state: Bits, in_bits: Mapping[str, bool]) -> bool:
+        cur = dict(zip(self.enc.pre, state))
+        return restrict(self.bdd, {**cur, **in_bits}, self.game.env_trans) == self.bdd.true
