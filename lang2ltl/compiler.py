@@ -198,6 +198,28 @@ class CompiledTask:
     task: Task
     goal: Formula = field(default=TRUE, compare=False)
 
+    def spec_text(self) -> str:
+        """The spec in structuredslugs, with a comment per integer saying what its values mean."""
+        from ltl.slugs import write_structuredslugs
+        meaning: dict[str, str] = {}
+        for c in self.model.cubes:
+            if c.var:
+                meaning[c.var] = f"support of {c.cube}: " + ", ".join(f"{i}={v}" for i, v in enumerate(c.values))
+        for a in self.model.arms:
+            meaning[a.act_var] = f"{a.arm} arm request: " + ", ".join(
+                f"{i}={k}" + (f" {x}" if x else "") for i, (k, x) in enumerate(a.actions))
+        if self.model.arrived_var:
+            meaning[self.model.arrived_var] = "cubes arrived so far, in order: " + ", ".join(self.model.arrivals)
+        lines = []
+        for line in write_structuredslugs(self.spec).split("\n"):
+            name = line.split(":")[0].strip()
+            if name in meaning and not line.startswith("#"):
+                lines.append(f"# {meaning[name]}")
+            lines.append(line)
+        header = ["# lang2ltl task spec: labels [sN] name the sentence a line comes from; [model] lines are",
+                  "# the robot's action model (README, \"From groundings to GR(1)\").", ""]
+        return "\n".join(header + lines)
+
 
 # --------------------------------------------------------------------------- compilation
 class _Compiler:
@@ -224,7 +246,7 @@ class _Compiler:
     def add(self, section: str, formula: Formula, label: str) -> None:
         if formula == TRUE:
             return
-        self.sections[section].append(Conjunct(formula, label))
+        self.sections[section].append(Conjunct(_tree(formula), label))
 
     # ------------------------------------------------------------------ domains
     def analyse(self) -> None:
@@ -616,6 +638,17 @@ class _Compiler:
 
     def _cond(self, cid: str):
         return next(c for c in self.task.conditions if c.id == cid)
+
+
+def _tree(f: Formula) -> Formula:
+    """A copy without shared inner nodes: building reuses sub-formulas, but a spec line is a tree."""
+    kids = f.children()
+    if not kids:
+        return f
+    new = tuple(_tree(k) for k in kids)
+    if isinstance(f, Compare):
+        return Compare(f.op, new[0], new[1])
+    return type(f)(*new)
 
 
 def _tags(label: str) -> list[str]:

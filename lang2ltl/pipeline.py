@@ -18,7 +18,6 @@ from dataclasses import dataclass, field
 from typing import Any, Sequence
 
 from ltl.check import check_controller
-from ltl.slugs import write_structuredslugs
 from ltl.synthesis import synthesize
 
 from .compiler import CompiledTask, compile_task
@@ -57,7 +56,7 @@ class Outcome:
 
     @property
     def spec_text(self) -> str:
-        return write_structuredslugs(self.compiled.spec) if self.compiled else ""
+        return self.compiled.spec_text() if self.compiled else ""
 
     def to_json(self, sentences: Sequence[str] | None = None) -> dict[str, Any]:
         out: dict[str, Any] = {
