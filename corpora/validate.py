@@ -82,9 +82,11 @@ def check_relations(entry: Entry, world) -> list[str]:
                     rel = parse_symbol(t, world)
                     if rel.group not in (RELATION, REGION):
                         continue
-                    among = [x.id for x in world.objects if x.type == o.type and x.arrives_at_ms is None
-                             and (o.color is None or x.color == o.color or rel.kind in ("closest",))]
-                    if not satisfies(world, o.id, rel, among):
+                    same_t = [x.id for x in world.objects if x.type == o.type and x.arrives_at_ms is None]
+                    same_c = [x for x in same_t if world.get(x).color == o.color]
+                    # The description may range over cubes of its colour or over all cubes: either reading.
+                    if not (satisfies(world, o.id, rel, same_c) or satisfies(world, o.id, rel, same_t)):
+                        among = same_c
                         out.append(f"sentence {i}: '{entry.phrase_text(p)}' is {o.id}, which is not {rel} "
                                    f"(among {', '.join(among)})")
     return out

@@ -271,6 +271,10 @@ class _Compiler:
         for b in self.blockers:
             pos = w.get(b).position
             self.pickers[b] = [a for a in ARMS if arm_reaches(a, pos)] or list(ARMS)
+        for c in goal_cubes:  # a goal cube resting on a moving cube may have to step aside first
+            o = w.get(c)
+            if o.arrives_at_ms is None and not o.held_by and o.on in goal_cubes | targets:
+                self.pickers[c] += [a for a in ARMS if arm_reaches(a, o.position) and a not in self.pickers[c]]
         for c in self.moving:
             held = w.get(c).held_by
             if held and held not in self.pickers[c]:
@@ -542,12 +546,21 @@ class _Compiler:
                                  f"{MODEL} {c} goes on {x} only for a goal or to the table")
 
     def may_pick(self, cube: str, arm: str) -> Formula:
+        """A cube is picked only for one of its open goals, or to clear a cube some goal needs.
+
+        The second case covers a cube whose own goal already holds but which sits on
+        a cube that must move ("move the one under the blue cube"); its goal stays in
+        the final arrangement, so it is put back.
+        """
         goals = [g for g in self.task.goals_of(cube) if g.arm == arm]
         options = [neg(self.done(g, True)) for g in goals]
         if cube in self.blockers or not self.task.goals_of(cube):
-            options.append(disj(self.at(cube, v, True) for v in self.loc[cube].values
-                                if v not in (TABLE, ABSENT) and not v.startswith("held:")
-                                and not self.world.get(v).is_bin))
+            under = {v for v in self.loc[cube].values if v in self.world and self.world.get(v).is_cube}
+        else:
+            involved = {g.cube for g in self.task.goals} | {g.target for g in self.task.goals if g.target}
+            under = {v for v in self.loc[cube].values if v in involved and v in self.world
+                     and self.world.get(v).is_cube}
+        options.append(disj(self.at(cube, v, True) for v in sorted(under)))
         return disj(options)
 
     def may_place(self, cube: str, target: str, arm: str) -> Formula:

@@ -10,8 +10,9 @@ Rules for what the words leave open (README, "How instructions become goals"):
 * **Arm.** A named arm is used. Otherwise a goal continues with the arm that
   holds the cube from the previous goal on it; otherwise the arm that can
   reach both the cube and its destination, preferring the destination's side
-  (then the cube's side). If neither reaches both, the task needs a handover,
-  which is not supported: :class:`HandoverNeeded`.
+  (then the cube's side), and never an arm a ``never(arm(...))`` rule forbids.
+  If neither reaches both, the task needs a handover, which is not supported:
+  :class:`HandoverNeeded`.
 * **Order.** Goals on the same cube happen in the order they were said; the
   last one is the cube's final placement, the earlier ones are passed through.
   ``then``/``after that`` put a sentence's goals after the previous sentence's,
@@ -444,7 +445,9 @@ def _finish(b: _Builder) -> list[Goal]:
             prev_of[gi] = last_of[cube]
             b.goals[gi]["after"].add(b.goals[last_of[cube]]["id"])
         last_of[cube] = gi
-    # Arms, in effective order, so a goal can continue with the arm holding its cube.
+    # Arms, in effective order, so a goal can continue with the arm holding its cube;
+    # an arm the words rule out for good ("don't use your left hand") is never chosen.
+    forbidden = {r.arms[0] for r in b.rules if r.action == "any" and r.until is None and r.arms}
     position: dict[str, tuple[float, float, float]] = {c.id: c.position for c in w.cubes}
     for gi in order:
         g = b.goals[gi]
@@ -457,7 +460,7 @@ def _finish(b: _Builder) -> list[Goal]:
                 g["arm"] = w.get(cube).held_by
             else:
                 g["arm"] = _choose_arm(w, position[cube], _target_position(w, g["target"], position), cube,
-                                       g["ins"].label)
+                                       g["ins"].label, forbidden)
                 b.notes.append(f"{g['ins'].label.split(' ')[0]} {cube}: {g['arm']} arm "
                                f"(reaches {cube} and {g['target'] or 'hold'}, nearer the destination)")
         if g["target"] is not None:
@@ -481,11 +484,13 @@ def _target_position(world: World, target: str | None, position: dict) -> tuple[
     return world.get(target).position
 
 
-def _choose_arm(world: World, at: Sequence[float], dest: Sequence[float] | None, cube: str, label: str) -> str:
+def _choose_arm(world: World, at: Sequence[float], dest: Sequence[float] | None, cube: str, label: str,
+                forbidden: set[str] | frozenset[str] = frozenset()) -> str:
     def side(p: Sequence[float]) -> str:
         return "left" if p[1] >= 0 else "right"
     prefs = [side(dest)] if dest is not None else []
     prefs += [side(at)] + list(ARMS)
+    prefs = [a for a in prefs if a not in forbidden] + [a for a in prefs if a in forbidden]
     for a in dict.fromkeys(prefs):
         if arm_reaches(a, at) and (dest is None or arm_reaches(a, dest)):
             return a

@@ -107,15 +107,15 @@ def _add(args) -> int:
     from pathlib import Path
     targets = {}
     for e in new:
-        targets.setdefault(Path(args.out) if args.out else CORPUS_DIR / f"{e.task}.jsonl", []).append(e)
-    by_file: dict[str, list] = {}
+        targets.setdefault((Path(args.out) if args.out else CORPUS_DIR / f"{e.task}.jsonl").resolve(), []).append(e)
+    by_file: dict[Path, list] = {}
     for e in existing:
-        by_file.setdefault(e.file, []).append(e)
+        by_file.setdefault(Path(e.file).resolve(), []).append(e)
     for path, add in targets.items():
         keep = [e for e in load_corpus([path]) if e.id not in new_ids] if path.exists() else []
         write_jsonl(path, sorted(keep + add, key=lambda e: e.id))
     for f, entries in by_file.items():  # --replace: drop replaced ids from the other files
-        if Path(f) in targets or not any(e.id in new_ids for e in entries):
+        if f in targets or not any(e.id in new_ids for e in entries):
             continue
         write_jsonl(f, [e for e in entries if e.id not in new_ids])
     print(f"added {len(new)} entries", file=sys.stderr)
