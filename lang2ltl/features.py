@@ -67,6 +67,8 @@ def phrase_views(sent: Sentence, lexicon: Lexicon | None, first_sentence: bool) 
         for c in sent.children(p):
             feats.append(f"ct={c.type}")
             ctoks = [toks[i] for i in c.tokens if toks[i].pos != "PUNCT"]
+            # The words a child owns reach the parent too: "on [the right]" has "right" in its NP.
+            feats += [f"cw={toks[i].lemma}" for i in c.words if toks[i].pos != "PUNCT"]
             if c.type in _SMALL:
                 feats += [f"cw={t.lemma}" for t in ctoks]
             if c.type in ("SBAR", "PP") and ctoks:
