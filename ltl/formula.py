@@ -29,7 +29,7 @@ from .errors import FormulaSyntaxError
 
 #: Formulas nested deeper than this (after flattening ``& | ^``) are rejected, so
 #: recursive walkers stay far from Python's recursion limit.
-MAX_DEPTH = 200
+MAX_DEPTH = 100
 #: Integer literals above this are rejected (they would only blow up bit-blasting).
 MAX_LITERAL = 2**31
 
@@ -524,8 +524,23 @@ def _as_term(node: Formula, col: int) -> Term:
     raise FormulaSyntaxError("a condition is used as a number", col)
 
 
+_BINARY = {  # token -> (precedence, kind); higher binds tighter
+    "<->": (1, "iff"), "<-->": (1, "iff"),
+    "->": (2, "implies"), "-->": (2, "implies"),
+    "^": (3, "xor"),
+    "|": (4, "or"), "||": (4, "or"), "\\/": (4, "or"),
+    "&": (5, "and"), "&&": (5, "and"), "/\\": (5, "and"),
+    "U": (6, "until"),
+    **{op: (7, "cmp") for op in COMPARATORS + ("==",)},
+    "+": (9, "add"),
+}
+_UNARY = {"!": Not, "~": Not, "X": Next, "next": Next, "()": Next,
+          "G": Always, "[]": Always, "F": Eventually, "<>": Eventually}
+_NARY = {"xor": Xor, "or": Or, "and": And}
+
+
 class _InfixParser:
-    """Precedence-climbing parser; nesting is bounded by :data:`MAX_DEPTH`."""
+    """Precedence climbing: one frame pair per nesting level, bounded by :data:`MAX_DEPTH`."""
 
     def __init__(self, text: str):
         self.toks = _tokenize(text)
@@ -540,14 +555,8 @@ class _InfixParser:
         self.i += 1
         return t
 
-    def expect(self, text: str) -> _Tok:
-        t = self.take()
-        if t.text != text:
-            raise FormulaSyntaxError(f"expected {text!r} but found {_describe(t)}", t.col)
-        return t
-
     def parse(self) -> Formula:
-        f = self.iff()
+        f = self.expr(1)
         t = self.peek()
         if t.kind != "end":
             raise FormulaSyntaxError(f"unexpected {_describe(t)}", t.col)
@@ -561,90 +570,59 @@ class _InfixParser:
         if self.nesting > MAX_DEPTH:
             raise FormulaSyntaxError(f"formula nested more than {MAX_DEPTH} levels deep", col)
 
-    def iff(self) -> Formula:
-        left = self.implies()
-        while self.peek().text in ("<->", "<-->"):
-            t = self.take()
-            right = self.implies()
-            left = Iff(_as_bool(left, t.col), _as_bool(right, t.col))
-        return left
+    def _binary(self, t: _Tok) -> tuple[int, str] | None:
+        if t.kind == "op" or (t.kind == "name" and t.text in ("U", "W")):
+            if t.text == "W":
+                raise FormulaSyntaxError("weak until (W) is not supported", t.col)
+            if t.text in ("-", "*", "/"):
+                raise FormulaSyntaxError(f"arithmetic operator {t.text!r} is not supported (only +)", t.col)
+            return _BINARY.get(t.text)
+        return None
 
-    def implies(self) -> Formula:
-        left = self.xor()
-        if self.peek().text in ("->", "-->"):
-            t = self.take()
-            self._enter(t.col)
-            right = self.implies()
-            self.nesting -= 1
-            return Implies(_as_bool(left, t.col), _as_bool(right, t.col))
-        return left
-
-    def _nary(self, cls, ops: tuple[str, ...], sub) -> Formula:
-        first = sub()
-        if self.peek().text not in ops:
-            return first
-        args = [first]
-        col = self.peek().col
-        while self.peek().text in ops:
-            col = self.take().col
-            args.append(sub())
-        return cls.of(*(_as_bool(a, col) for a in args))
-
-    def xor(self) -> Formula:
-        return self._nary(Xor, ("^",), self.disj)
-
-    def disj(self) -> Formula:
-        return self._nary(Or, ("|", "||", "\\/"), self.conj)
-
-    def conj(self) -> Formula:
-        return self._nary(And, ("&", "&&", "/\\"), self.until)
-
-    def until(self) -> Formula:
+    def expr(self, min_prec: int) -> Formula:
         left = self.unary()
-        if self.peek().text == "U":
-            t = self.take()
-            self._enter(t.col)
-            right = self.until()
-            self.nesting -= 1
-            return Until(_as_bool(left, t.col), _as_bool(right, t.col))
-        if self.peek().text == "W":
-            raise FormulaSyntaxError("weak until (W) is not supported", self.peek().col)
-        return left
+        while True:
+            t = self.peek()
+            info = self._binary(t)
+            if info is None or info[0] < min_prec:
+                return left
+            prec, kind = info
+            self.take()
+            if kind in _NARY:
+                args = [left, self.expr(prec + 1)]
+                while self.peek().text in [k for k, v in _BINARY.items() if v == info]:
+                    self.take()
+                    args.append(self.expr(prec + 1))
+                left = _NARY[kind](*(_as_bool(x, t.col) for x in args))
+            elif kind == "implies" or kind == "until":  # right-associative
+                self._enter(t.col)
+                right = self.expr(prec)
+                self.nesting -= 1
+                cls = Implies if kind == "implies" else Until
+                left = cls(_as_bool(left, t.col), _as_bool(right, t.col))
+            elif kind == "iff":
+                left = Iff(_as_bool(left, t.col), _as_bool(self.expr(prec + 1), t.col))
+            elif kind == "cmp":
+                right = self.expr(prec + 1)
+                nxt = self._binary(self.peek())
+                if nxt is not None and nxt[1] == "cmp":
+                    raise FormulaSyntaxError("comparisons do not chain; use & between them", self.peek().col)
+                op = "=" if t.text == "==" else t.text
+                left = Compare(op, _as_term(left, t.col), _as_term(right, t.col))
+            else:  # add, left-associative
+                left = Add(_as_term(left, t.col), _as_term(self.expr(prec + 1), t.col))
+            if left.depth > MAX_DEPTH:
+                raise FormulaSyntaxError(f"formula nested more than {MAX_DEPTH} levels deep", t.col)
 
     def unary(self) -> Formula:
         t = self.peek()
-        ops = {"!": Not, "~": Not, "X": Next, "next": Next, "()": Next,
-               "G": Always, "[]": Always, "F": Eventually, "<>": Eventually}
-        if t.text in ops and t.kind in ("op", "name"):
+        if t.text in _UNARY and t.kind in ("op", "name"):
             self.take()
             self._enter(t.col)
-            arg = self.unary()
+            arg = self.expr(7)  # unary operators take a comparison: `! x = 3` is !(x = 3)
             self.nesting -= 1
-            return ops[t.text](_as_bool(arg, t.col))
-        return self.comparison()
-
-    def comparison(self) -> Formula:
-        left = self.sum()
-        t = self.peek()
-        op = {"==": "="}.get(t.text, t.text)
-        if t.kind == "op" and op in COMPARATORS:
-            self.take()
-            right = self.sum()
-            nxt = self.peek()
-            if nxt.kind == "op" and nxt.text in COMPARATORS + ("==",):
-                raise FormulaSyntaxError("comparisons do not chain; use & between them", nxt.col)
-            return Compare(op, _as_term(left, t.col), _as_term(right, t.col))
-        return left
-
-    def sum(self) -> Formula:
-        left = self.postfix()
-        while self.peek().text in ("+", "-", "*", "/"):
-            t = self.take()
-            if t.text != "+":
-                raise FormulaSyntaxError(f"arithmetic operator {t.text!r} is not supported (only +)", t.col)
-            right = self.postfix()
-            left = Add(_as_term(left, t.col), _as_term(right, t.col))
-        return left
+            return _UNARY[t.text](_as_bool(arg, t.col))
+        return self.postfix()
 
     def postfix(self) -> Formula:
         node = self.primary()
@@ -677,9 +655,11 @@ class _InfixParser:
             return _Name(t.text, False, t.col)
         if t.text == "(":
             self._enter(t.col)
-            inner = self.iff()
+            inner = self.expr(1)
             self.nesting -= 1
-            self.expect(")")
+            close = self.take()
+            if close.text != ")":
+                raise FormulaSyntaxError(f"expected ')' but found {_describe(close)}", close.col)
             return inner
         raise FormulaSyntaxError(f"expected a variable, a number, TRUE, FALSE or '(' but found {_describe(t)}", t.col)
 
