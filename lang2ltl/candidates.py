@@ -474,6 +474,12 @@ class Generator:
                 and s.symbol.kind not in ("table",) and (s.symbol.kind != "object"
                                                          or self.world.get(s.symbol.id).is_cube)]
         objs = objs[:6]
+        if not objs and self.is_root and self.ptype in ("NP", "ADJP", "S", "ADVP"):
+            # A verbless command ("red in left bin"): the root's own words describe the object.
+            own = [Symbol.obj(c.id) for c in self.world.present_cubes]
+            own += [Symbol.make("all", colour=c) for c in self.world.colours] + [Symbol.make("all", type="cube")]
+            objs = [Source(o, "own", 0, self.ptype, "own", self.span) for o in own
+                    if self.adm is None or o.kind != "object" or self.adm.allows_object(self.world, o.id)]
         if not objs and self.last_object is not None:
             objs = [Source(self.last_object, "ctx", 9, "CTX", "ctx", (-1, -1))]
         objs += self.reattached(objs)
@@ -511,7 +517,7 @@ class Generator:
         rel=right)``, and a single cube as the same-coloured cube that satisfies the
         relation. Features mark these readings so the weights decide.
         """
-        rels = [r for r in self.desc if r.symbol.group in (RELATION, REGION) and r.depth == 1]
+        rels = [r for r in self.desc if r.symbol.group in (RELATION, REGION) and r.depth <= 2]
         out = []
         for o in objs:
             if o.depth > 1:
@@ -530,6 +536,12 @@ class Generator:
     def action_features(self, kind, o: Source, r: Source | None, a: Source | None, objs, regs, arms) -> list[str]:
         f = [f"act:o_{o.symbol.group}", f"act:o_d{min(o.depth, 3)}", f"act:o_{o.ptype}", f"act:o_dep_{o.dep}",
              f"act:{kind}:o_{o.symbol.group}"]
+        if o.phrase == "own" and o.symbol.kind == "object":
+            f += [f"own:{x}" for x in self.wf.object_feats[o.symbol.id] if x.startswith(("oc=", "ot="))]
+            f += [f"own:{x}" for prop in (f"oc={self.world.get(o.symbol.id).color}",)
+                  for x in self.plex.features(prop)]
+        elif o.phrase == "own":
+            f += [f"own:{x}" for prop in lexical_properties(o.symbol) for x in self.plex.features(prop)]
         if o.dep == "reattached":
             f.append("act:o_reattached")
         if any(x.symbol.group == RELATION and isinstance(x.symbol.get("ref"), Symbol) and x.symbol["ref"] == o.symbol
@@ -645,8 +657,11 @@ class Generator:
                         ["nev:place_table"]))
         for r in regs:
             out.append((Symbol.make("place", region=r.symbol), ["nev:place_r", f"nev:r_{r.symbol.kind}"]))
-        for a in self.of_group(ARM):
+        arms = self.of_group(ARM)
+        for a in arms:
             out.append((a.symbol, ["nev:arm"]))
+            for o in objs:  # "don't touch the blue ones with your left hand"
+                out.append((Symbol.make("pick", object=o.symbol, arm=a.symbol.get("arm")), ["nev:pick_arm"]))
         return out
 
 

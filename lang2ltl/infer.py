@@ -70,32 +70,48 @@ class SentenceResult:
     ground_ms: float
 
 
-def kbest_assignments(logits: np.ndarray, k: int) -> list[tuple[float, frozenset[int]]]:
-    """The k most probable assignments of independent binary variables, exactly.
+def kbest_assignments(logits: np.ndarray, k: int, log_count: np.ndarray | None = None
+                      ) -> list[tuple[float, frozenset[int]]]:
+    """The k most probable assignments of a phrase's binary variables, exactly.
 
-    Returns (log-probability, indices set to 1) pairs, best first.
+    Without a count factor the variables are independent: the score of a set S
+    of true variables is ``C + sum_{i in S} z_i`` with ``C = sum_i log sigmoid(-z_i)``.
+    The cardinality factor adds ``log pi(|S|)`` (buckets 0, 1, 2, 3+). For each
+    size the best sets are the highest-logit ones; a best-first search over
+    rank tuples enumerates each size's sets in order, and a heap merges sizes.
+    Returns (log-probability, indices set to 1), best first.
     """
     n = len(logits)
-    on = frozenset(int(i) for i in np.nonzero(logits > 0)[0])
-    base = float(sum(log_sigmoid(abs(z)) for z in logits))
-    out = [(base, on)]
-    if k <= 1 or n == 0:
-        return out
-    cost = np.abs(logits)
-    order = np.argsort(cost, kind="stable")
-    c = cost[order]
-    heap = [(float(c[0]), (0,))]
+    z = np.asarray(logits, dtype=float)
+    const = float(sum(log_sigmoid(-x) for x in z))
+    order = np.argsort(-z, kind="stable")
+    zs = z[order]
+    prefix = np.concatenate([[0.0], np.cumsum(zs)])
+
+    def prior(m: int) -> float:
+        if log_count is None:
+            return 0.0
+        return float(log_count[min(m, len(log_count) - 1)])
+
+    heap: list[tuple[float, int, tuple[int, ...]]] = []
+    for m in range(n + 1):
+        heap.append((-(const + prefix[m] + prior(m)), m, tuple(range(m))))
+    heapq.heapify(heap)
+    out: list[tuple[float, frozenset[int]]] = []
+    seen: set[tuple[int, ...]] = set()
     while heap and len(out) < k:
-        total, flips = heapq.heappop(heap)
-        chosen = set(on)
-        for f in flips:
-            idx = int(order[f])
-            chosen.symmetric_difference_update({idx})
-        out.append((base - total, frozenset(chosen)))
-        last = flips[-1]
-        if last + 1 < n:
-            heapq.heappush(heap, (total + float(c[last + 1]), flips + (last + 1,)))
-            heapq.heappush(heap, (total - float(c[last]) + float(c[last + 1]), flips[:-1] + (last + 1,)))
+        neg, m, ranks = heapq.heappop(heap)
+        if ranks in seen:
+            continue
+        seen.add(ranks)
+        out.append((-neg, frozenset(int(order[r]) for r in ranks)))
+        for j in range(m):  # move one chosen rank one step down, keeping the tuple sorted
+            nxt = ranks[j] + 1
+            if nxt < n and (j == m - 1 or nxt < ranks[j + 1]):
+                child = ranks[:j] + (nxt,) + ranks[j + 1:]
+                if child not in seen:
+                    score = -neg - zs[ranks[j]] + zs[nxt]
+                    heapq.heappush(heap, (-score, m, child))
     return out
 
 
@@ -142,6 +158,7 @@ class Grounder:
             combos = _child_combos([hyps[c.id] for c in kids], self.beam)
             ling_ids = self.model.ling_ids(view.ling)
             row = self.model.phrase_row(ling_ids)
+            log_count = self.model.count_logprobs(ling_ids) if self.model.count_W is not None else None
             plex = PhraseLexicon(view.content_words, self.model.anchors, self.lexicon, self._lex_cache)
             adm = self.admissible(view, ling_ids, plex) if self.hierarchical else None
             out: list[Hyp] = []
@@ -153,7 +170,7 @@ class Grounder:
                 cands = Generator(wf, ctx_used, plex, view.type, view.span, desc, adm, p.parent is None).generate()
                 self.factor_evaluations += len(cands)
                 logits = self.model.logits(row, [sorted(c.feats) for c in cands])
-                for lp, chosen in kbest_assignments(logits, self.beam):
+                for lp, chosen in kbest_assignments(logits, self.beam, log_count):
                     syms = frozenset(cands[i].symbol for i in chosen)
                     probs = tuple((cands[i].symbol, float(1 / (1 + math.exp(-logits[i])))) for i in sorted(chosen))
                     g = tuple(sorted(merged.items())) + ((p.id, syms),)

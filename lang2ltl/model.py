@@ -33,6 +33,8 @@ from .errors import BadInput
 
 FORMAT = "lang2ltl-dcg-model"
 VERSION = 1
+#: Count buckets of the cardinality factor: a phrase grounds to 0, 1, 2, or 3 or more symbols.
+COUNT_BUCKETS = 4
 
 
 @dataclass
@@ -45,6 +47,8 @@ class Model:
     anchors: dict[str, frozenset[str]] = field(default_factory=dict)
     rule_W: np.ndarray | None = None
     rule_sym: dict[str, int] = field(default_factory=dict)
+    #: (ling features x COUNT_BUCKETS): a multinomial over how many symbols a phrase grounds to.
+    count_W: np.ndarray | None = None
     meta: dict[str, Any] = field(default_factory=dict)
 
     @classmethod
@@ -54,7 +58,8 @@ class Model:
     def zeroed(self) -> "Model":
         """The same feature space with all weights zero (the untrained baseline)."""
         return Model(self.ling, self.sym, np.zeros_like(self.W), self.anchors,
-                     None if self.rule_W is None else np.zeros_like(self.rule_W), self.rule_sym, dict(self.meta))
+                     None if self.rule_W is None else np.zeros_like(self.rule_W), self.rule_sym,
+                     None if self.count_W is None else np.zeros_like(self.count_W), dict(self.meta))
 
     # -------------------------------------------------------------- scoring
     def ling_ids(self, feats: Sequence[str]) -> np.ndarray:
@@ -83,6 +88,14 @@ class Model:
                 out[k] = vals[a:b].sum()
         return out
 
+    def count_logprobs(self, ling_ids: np.ndarray) -> np.ndarray:
+        """log pi(k | phrase) for k in 0, 1, 2, 3+ (uniform when there is no count model)."""
+        if self.count_W is None or self.count_W.size == 0:
+            return np.full(COUNT_BUCKETS, -math.log(COUNT_BUCKETS))
+        z = self.count_W[ling_ids].sum(axis=0) if ling_ids.size else np.zeros(COUNT_BUCKETS)
+        z = z - z.max()
+        return z - math.log(np.exp(z).sum())
+
     def rule_logits(self, ling_ids: np.ndarray, rule_feats: Sequence[Sequence[str]]) -> np.ndarray:
         if self.rule_W is None or self.rule_W.size == 0:
             return np.zeros(len(rule_feats))
@@ -100,6 +113,7 @@ class Model:
         return {"format": FORMAT, "version": VERSION, "meta": self.meta,
                 "ling": _by_index(self.ling), "sym": _by_index(self.sym), "weights": triplets(self.W),
                 "rule_sym": _by_index(self.rule_sym), "rule_weights": triplets(self.rule_W),
+                "count_weights": triplets(self.count_W),
                 "anchors": {k: sorted(v) for k, v in sorted(self.anchors.items())}}
 
     @classmethod
@@ -118,9 +132,12 @@ class Model:
         sym = {f: i for i, f in enumerate(d["sym"])}
         rule_sym = {f: i for i, f in enumerate(d.get("rule_sym", []))}
         rw = d.get("rule_weights")
+        cw = d.get("count_weights")
         return cls(ling, sym, dense(d["weights"], len(ling), len(sym)),
                    {k: frozenset(v) for k, v in d.get("anchors", {}).items()},
-                   dense(rw, len(ling), len(rule_sym)) if rw and rule_sym else None, rule_sym, d.get("meta", {}))
+                   dense(rw, len(ling), len(rule_sym)) if rw and rule_sym else None, rule_sym,
+                   dense(cw, len(ling), COUNT_BUCKETS) if cw and cw.get("shape", [0])[0] else None,
+                   d.get("meta", {}))
 
     def save(self, path: str | Path) -> None:
         from .io import atomic_write_text
@@ -219,6 +236,27 @@ def train_weights(data: Dataset, l2: float = 1.0, max_iter: int = 300, tol: floa
     stats = {"iterations": int(res.nit), "evaluations": int(res.nfev), "objective": float(res.fun),
              "parameters": int(len(flat)), "converged": bool(res.success), "message": str(res.message)}
     return W.reshape(nl, nq), stats
+
+
+def train_counts(L: sp.csr_matrix, counts: np.ndarray, l2: float = 1.0, max_iter: int = 200) -> np.ndarray:
+    """Multinomial logistic regression of the count bucket on the phrase's linguistic features."""
+    from scipy.optimize import minimize
+    n, nl = L.shape
+    Y = np.zeros((n, COUNT_BUCKETS))
+    Y[np.arange(n), np.minimum(counts, COUNT_BUCKETS - 1)] = 1.0
+    LT = L.T.tocsr()
+
+    def f(theta: np.ndarray) -> tuple[float, np.ndarray]:
+        W = theta.reshape(nl, COUNT_BUCKETS)
+        Z = np.asarray(L @ W)
+        Z = Z - Z.max(axis=1, keepdims=True)
+        logp = Z - np.log(np.exp(Z).sum(axis=1, keepdims=True))
+        value = -float((Y * logp).sum()) + 0.5 * l2 * float(theta @ theta)
+        G = np.asarray(LT @ (np.exp(logp) - Y))
+        return value, G.ravel() + l2 * theta
+
+    res = minimize(f, np.zeros(nl * COUNT_BUCKETS), jac=True, method="L-BFGS-B", options={"maxiter": max_iter})
+    return res.x.reshape(nl, COUNT_BUCKETS)
 
 
 def sigmoid(z: np.ndarray) -> np.ndarray:

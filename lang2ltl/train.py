@@ -32,7 +32,7 @@ from .discourse import Context, advance
 from .features import STOP, phrase_views
 from .infer import _sources
 from .lexicon import Lexicon, load_lexicon
-from .model import Dataset, Model, train_weights
+from .model import Dataset, Model, train_counts, train_weights
 from .parse import Parser, Sentence
 from .symbols import Symbol, parse_symbol
 from .world import World
@@ -100,6 +100,21 @@ def align(text: str, sent: Sentence, annotated: Sequence[tuple[tuple[int, int], 
         used_p.add(pid)
         used_a.add(j)
         gold[pid] = frozenset(annotated[j][1])
+    # Second chance for spans spaCy split: the annotated phrase starts where a parser phrase
+    # starts and holds all its own words ("the red block [behind the other one]", with the PP
+    # attached to the verb). The parser phrase takes the annotation's symbols.
+    for j, (span, syms) in enumerate(annotated):
+        if j in used_a:
+            continue
+        for p in sent.phrases:
+            if p.id in used_p or p.parent is None:
+                continue
+            own = [sent.tokens[i] for i in p.words if sent.tokens[i].pos != "PUNCT"]
+            if own and p.span[0] == span[0] and all(span[0] <= t.start and t.end <= span[1] for t in own):
+                used_p.add(p.id)
+                used_a.add(j)
+                gold[p.id] = frozenset(syms)
+                break
     return gold, len(annotated) - len(used_a)
 
 
@@ -160,6 +175,7 @@ class Built:
     ling: list[list[str]] = field(default_factory=list)
     cands: list[list[list[str]]] = field(default_factory=list)
     labels: list[list[int]] = field(default_factory=list)
+    counts: list[int] = field(default_factory=list)
     rule_cands: list[list[list[str]]] = field(default_factory=list)
     rule_labels: list[list[int]] = field(default_factory=list)
     unreachable: int = 0
@@ -192,6 +208,7 @@ def build_examples(data: Sequence[AlignedSentence], anchors: dict[str, frozenset
             b.ling.append(list(view.ling))
             b.cands.append([sorted(c.feats) for c in cands])
             b.labels.append([1 if c.symbol in gold else 0 for c in cands])
+            b.counts.append(len(gold & have))
             if rules:
                 used = set()
                 for s in gold:
@@ -272,6 +289,7 @@ def train(entries: Sequence, l2: float = 1.0, max_iter: int = 300, negative_rate
     rule_sym = {f: i for i, f in enumerate(sorted({f for cs in built.rule_cands for c in cs for f in c}))}
     rds = to_dataset(built.ling, built.rule_cands, built.rule_labels, ling_index, rule_sym)
     RW, rstats = train_weights(rds, l2=l2, max_iter=max_iter)
+    CW = train_counts(ds.L, np.asarray(built.counts), l2=l2)
     t1 = time.perf_counter()
     meta = {"entries": [e.id for e in entries], "sentences": len(data), "phrases": built.phrases,
             "examples": int(ds.y.size), "positives": built.positives, "unreachable": built.unreachable,
@@ -281,4 +299,4 @@ def train(entries: Sequence, l2: float = 1.0, max_iter: int = 300, negative_rate
                            "optimize": round((t1 - t_feats) * 1000, 1), "total": round((t1 - t0) * 1000, 1)},
             "lexicon": lex is not None}
     logger.info("trained on %d sentences, %d examples in %.1f s", len(data), ds.y.size, t1 - t0)
-    return Model(ling_index, sym_index, W, anchors, RW, rule_sym, meta)
+    return Model(ling_index, sym_index, W, anchors, RW, rule_sym, CW, meta)
