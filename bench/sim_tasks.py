@@ -300,6 +300,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--tasks", default="sorting,stacking")
     ap.add_argument("--no-ik", action="store_true")
     ap.add_argument("--out", default=str(ROOT / "bench" / "results"))
+    ap.add_argument("--merge", action="store_true",
+                    help="keep the episodes (and IK figures) of an earlier run in --out for runs not repeated now")
     args = ap.parse_args(argv)
     episodes = []
     tasks = args.tasks.split(",")
@@ -317,10 +319,16 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"{task} seed {seed} +video: {'ok' if e['ok'] else 'FAIL ' + str(e['failure'])} "
                       f"sim {e['sim_s']:.1f}s wall {e['wall_s']:.1f}s", file=sys.stderr, flush=True)
     ik = None if args.no_ik else ik_compare()
-    summary = summarize(episodes)
+    out = Path(args.out)
     meta = {"date": time.strftime("%Y-%m-%d"), "machine": f"{platform.machine()}, {os.cpu_count()} cores",
             "seeds": args.seeds, "video_seeds": args.video_seeds}
-    out = Path(args.out)
+    if args.merge and (out / "sim_tasks.json").exists():
+        old = json.loads((out / "sim_tasks.json").read_text())
+        redone = {(e["task"], e["video"]) for e in episodes}
+        episodes = [e for e in old["episodes"] if (e["task"], e["video"]) not in redone] + episodes
+        ik = ik if ik is not None else old.get("ik")
+        meta = dict(old["meta"], merged=f"{','.join(tasks)} re-run on {meta['date']}")
+    summary = summarize(episodes)
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_json(out / "sim_tasks.json", {"meta": meta, "summary": summary, "ik": ik, "episodes": episodes})
     atomic_write_text(out / "sim_tasks.md", markdown(summary, ik, meta))
