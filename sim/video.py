@@ -2,8 +2,9 @@
 
 Rendering uses :class:`mujoco.Renderer` on the scene model with the collision
 geoms (group 0) hidden. The GL backend is whatever ``MUJOCO_GL`` names;
-:mod:`sim.backend` defaults it to ``osmesa`` (CPU, Debian's ``libosmesa6``, about
-7-9 frames/s at 640x480 on this machine) and EGL works where there is a GPU.
+:mod:`sim.backend` defaults it to ``osmesa`` (CPU, Debian's ``libosmesa6``) and EGL works where
+there is a GPU. Software rendering is bound by Baxter's ~460k mesh triangles,
+not by pixels: about 0.5 s a frame on a busy 2-core machine, so render sparsely.
 When no backend works, :class:`RenderUnavailable` (exit 2) says in one line how
 to install OSMesa.
 
