@@ -8,6 +8,7 @@ Modules, in the order a run uses them:
 - ``geometry``  geometric validation of worlds (reach, resting contact, overlaps);
 - ``ik``        top-down grasp poses by damped least squares on MuJoCo Jacobians;
 - ``planning``  OMPL joint-space planning with a MuJoCo validity checker;
+- ``context``   what a skill sees: live physics, per-arm commands, grasp sensing;
 - ``skills``    pick / place_in / place_on / place_on_table / home, each returning a ``SkillResult``;
 - ``state``     the symbolic state read from physics, and the task checks;
 - ``events``    arrivals and faults;

@@ -16,7 +16,7 @@ Faults JSON (``--faults FILE``) is a list of objects:
 ``{"at_ms": 9000, "kind": "knock", "object": "r2"}``
     At 9 s, knock cube r2: its velocity is set to ``velocity`` [m/s], by default
     0.6 m/s horizontally away from the table centre line plus 0.4 m/s up, which
-    slides it about 10-20 cm. A large ``velocity`` such as ``[0, 3, 2]`` throws it
+    moves it about 5 cm. A large ``velocity`` such as ``[0, 3, 2]`` throws it
     off the table, and the cube becomes ``lost``.
 
 Events (:class:`Event`) are what happened, in order: ``arrival``, ``fault``,
