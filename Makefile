@@ -4,7 +4,7 @@ VENV ?= .venv
 export MUJOCO_GL ?= osmesa
 export PYOPENGL_PLATFORM ?= osmesa
 
-.PHONY: setup run test bench
+.PHONY: setup run test bench model
 setup:
 	@VENV=$(VENV) scripts/setup.sh
 
@@ -16,3 +16,7 @@ test: setup
 
 bench: setup
 	$(VENV)/bin/python bench/run_all.py
+
+# Rebuild the shipped grounding model from the corpus's train and dev splits (deterministic).
+model: setup
+	$(VENV)/bin/lang2ltl train --default

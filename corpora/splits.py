@@ -45,6 +45,7 @@ def load_splits(missing_ok: bool = False) -> dict[str, list[str]]:
         data = json.loads(lex.read_text())
         out["lexical"] = list(data.get("test", []))
         out["lexical_train"] = list(data.get("train", []))
+        out["lexical_words"] = list(data.get("words", []))
     return out
 
 

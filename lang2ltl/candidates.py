@@ -26,6 +26,8 @@ from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Iterable, Sequence
 
+import numpy as np
+
 from .discourse import Context
 from .lexicon import Lexicon
 from .spatial import satisfies
@@ -152,7 +154,7 @@ def lexical_properties(sym: Symbol) -> list[str]:
     k = sym.kind
     props = [f"k={k}"]
     if k == "object":
-        return props
+        return props  # an object's colour and type are added where the world is known
     if k in ("all", "rest", "missing"):
         if sym.get("colour"):
             props.append(f"oc={sym.get('colour')}")
@@ -213,8 +215,13 @@ class Generator:
     """Builds the candidates of one phrase."""
 
     def __init__(self, wf: WorldFeatures, ctx: Context, plex: PhraseLexicon, ptype: str, span: tuple[int, int],
-                 desc: Sequence[Source], admissible: "Admissible | None" = None, is_root: bool = False):
+                 desc: Sequence[Source], admissible: "Admissible | None" = None, is_root: bool = False,
+                 rank=None, keep: frozenset[Symbol] = frozenset()):
         self.is_root = is_root
+        #: Scores candidates (the model's logits) to choose which actions to wrap and sequence;
+        #: in training, ``keep`` adds the actions that occur inside the true groundings.
+        self.rank = rank
+        self.keep = keep
         self.wf = wf
         self.world = wf.world
         self.ctx = ctx
@@ -233,6 +240,24 @@ class Generator:
         self.last_object = _first_arg(last, "object") if last is not None else None
         self.last_region = _first_arg(last, "region") if last is not None else None
         self.last_kind = _innermost_action(last).kind if last is not None and _innermost_action(last) else None
+        # Roles in the most recent sentence that carried instructions: what "it" and "that bin" pick up.
+        last_sentence = ctx.last_goal_sentence()
+        self.ctx_objects: set[Symbol] = set()
+        self.ctx_regions: set[Symbol] = set()
+        self.ctx_held: set[Symbol] = set()
+        for ins in ctx.instructions:
+            if ins.sentence != last_sentence:
+                continue
+            for act in _actions_in(ins.symbol):
+                obj, reg = act.get("object"), act.get("region")
+                if isinstance(obj, Symbol):
+                    self.ctx_objects.add(obj)
+                    if act.kind == "pick":
+                        self.ctx_held.add(obj)
+                if isinstance(reg, Symbol):
+                    self.ctx_regions.add(reg)
+                    if isinstance(reg.get("ref"), Symbol):
+                        self.ctx_regions.add(reg["ref"])
 
     # -------------------------------------------------------------- bookkeeping
     def add(self, sym: Symbol, feats: Iterable[str], sources: dict[str, Source] | None = None) -> Candidate:
@@ -242,7 +267,11 @@ class Generator:
             self.out[sym] = c
             c.feats.add(f"k={sym.kind}")
             c.feats.add(f"g={sym.group}")
-            for prop in lexical_properties(sym):
+            props = lexical_properties(sym)
+            if sym.kind == "object" and sym.id in self.world:
+                o = self.world.get(sym.id)
+                props = props + [f"ot={o.type}"] + ([f"oc={o.color}"] if o.color else [])
+            for prop in props:
                 c.feats.update(self.plex.features(prop))
         c.feats.update(feats)
         if sources:
@@ -259,12 +288,17 @@ class Generator:
         d = self.recent.get(sym)
         if d is not None:
             feats.append(f"c:d{min(d, 3)}")
-            if self.last_object is not None and sym in set(self.last_object.walk()):
-                feats.append("c:obj1")
-                if self.last_kind == "pick":
-                    feats.append("c:held1")
-            if self.last_region is not None and sym in set(self.last_region.walk()):
-                feats.append("c:tgt1")
+        if sym in self.ctx_objects:
+            feats.append("c:obj1")
+            if len(self.ctx_objects) == 1:
+                feats.append("c:only_obj1")
+        elif any(s.group == SET and _set_member(self.world, oid, s) for s in self.ctx_objects
+                 if self.world.get(oid).is_cube):
+            feats.append("c:in_set1")
+        if sym in self.ctx_held:
+            feats.append("c:held1")
+        if sym in self.ctx_regions:
+            feats.append("c:tgt1")
         else:
             o = self.world.get(oid)
             if any(isinstance(s, Symbol) and s.kind == "object" and dd == 1 and s.id in self.world
@@ -339,6 +373,7 @@ class Generator:
         self.markers()
         if t in ("NP", "ADJP"):
             self.entities()
+            self.relations(atoms_only=True)  # spaCy often makes "[the right] into ..." a noun phrase
         if t in ("PP", "ADJP", "ADVP"):
             self.relations()
             self.regions()
@@ -474,7 +509,7 @@ class Generator:
                 and s.symbol.kind not in ("table",) and (s.symbol.kind != "object"
                                                          or self.world.get(s.symbol.id).is_cube)]
         objs = objs[:6]
-        if not objs and self.is_root and self.ptype in ("NP", "ADJP", "S", "ADVP"):
+        if not objs and self.is_root and self.ptype != "VP":
             # A verbless command ("red in left bin"): the root's own words describe the object.
             own = [Symbol.obj(c.id) for c in self.world.present_cubes]
             own += [Symbol.make("all", colour=c) for c in self.world.colours] + [Symbol.make("all", type="cube")]
@@ -510,40 +545,51 @@ class Generator:
         return made
 
     def reattached(self, objs: Sequence[Source]) -> list[Source]:
-        """Objects re-read with a relation spaCy attached to the verb instead of the noun.
+        """Other readings of the objects, for relations spaCy attached to the verb.
 
-        "put every cube on the right into the right bin" often parses with "on the
-        right" under the verb; the set is then also offered as ``all(type=cube,
-        rel=right)``, and a single cube as the same-coloured cube that satisfies the
-        relation. Features mark these readings so the weights decide.
+        "put the red block on the right in the right bin" often parses with "on the
+        right" under the verb, so the noun phrase alone cannot tell the red blocks
+        apart. The verb therefore also offers the other cubes of the same colour and
+        type as the object it was given, and a set re-read with the relation
+        (``all(type=cube, rel=right)``). Every object's agreement with the relations
+        next to the verb is a feature (:meth:`action_features`), so the weights choose.
         """
         rels = [r for r in self.desc if r.symbol.group in (RELATION, REGION) and r.depth <= 2]
+        relations = [r for r in rels if r.symbol.group == RELATION]
         out = []
         for o in objs:
             if o.depth > 1:
                 continue
-            for r in rels:
-                if o.symbol.group == SET and o.symbol.kind == "all" and o.symbol.get("rel") is None:
-                    out.append(Source(o.symbol.replace(rel=r.symbol), o.phrase, o.depth, o.ptype, "reattached", o.span))
-                elif o.symbol.kind == "object" and r.symbol.group == RELATION:
-                    me = self.world.get(o.symbol.id)
-                    same = [c.id for c in self.world.present_cubes if c.color == me.color]
-                    for cid in same:
-                        if cid != me.id and satisfies(self.world, cid, r.symbol, same):
-                            out.append(Source(Symbol.obj(cid), o.phrase, o.depth, o.ptype, "reattached", o.span))
+            if o.symbol.group == SET and o.symbol.kind == "all" and o.symbol.get("rel") is None:
+                for r in rels:
+                    out.append(Source(o.symbol.replace(rel=r.symbol), o.phrase, o.depth, o.ptype, "alt", o.span))
+            elif o.symbol.kind == "object" and relations:
+                me = self.world.get(o.symbol.id)
+                for c in self.world.present_cubes:
+                    if c.id != me.id and c.color == me.color:
+                        out.append(Source(Symbol.obj(c.id), o.phrase, o.depth, o.ptype, "alt", o.span))
         return out
 
     def action_features(self, kind, o: Source, r: Source | None, a: Source | None, objs, regs, arms) -> list[str]:
-        f = [f"act:o_{o.symbol.group}", f"act:o_d{min(o.depth, 3)}", f"act:o_{o.ptype}", f"act:o_dep_{o.dep}",
+        f = [f"act:o_{o.symbol.group}", f"act:o_d{min(o.depth, 3)}", f"act:o_{o.ptype}",
              f"act:{kind}:o_{o.symbol.group}"]
+        if o.dep != "alt":
+            f.append(f"act:o_dep_{o.dep}")
         if o.phrase == "own" and o.symbol.kind == "object":
             f += [f"own:{x}" for x in self.wf.object_feats[o.symbol.id] if x.startswith(("oc=", "ot="))]
             f += [f"own:{x}" for prop in (f"oc={self.world.get(o.symbol.id).color}",)
                   for x in self.plex.features(prop)]
         elif o.phrase == "own":
             f += [f"own:{x}" for prop in lexical_properties(o.symbol) for x in self.plex.features(prop)]
-        if o.dep == "reattached":
-            f.append("act:o_reattached")
+        if o.dep == "alt":
+            f.append("act:o_alt")
+        if o.symbol.kind == "object" and o.symbol.id in self.world and self.world.get(o.symbol.id).is_cube:
+            me = self.world.get(o.symbol.id)
+            same_c = [c.id for c in self.world.present_cubes if c.color == me.color]
+            for x in self.desc:  # agreement with relations said next to the verb
+                if x.depth <= 2 and x.symbol.group == RELATION and x.span[0] > o.span[1] - 1:
+                    ok = satisfies(self.world, me.id, x.symbol, same_c)
+                    f.append(f"act:o_{'sat' if ok else 'uns'}:{x.symbol.kind}")
         if any(x.symbol.group == RELATION and isinstance(x.symbol.get("ref"), Symbol) and x.symbol["ref"] == o.symbol
                for x in self.desc):
             f.append("act:o_is_relref")
@@ -559,6 +605,8 @@ class Generator:
             if ref is not None and ref.kind == "object" and self.world.get(ref.id).is_bin:
                 f.append(f"act:{kind}:r_bin")
         if r is not None:
+            if o.span[0] <= r.span[0] and r.span[1] <= o.span[1] and o.phrase not in ("own", "ctx"):
+                f.append("act:r_inside_o")  # "the cube in the left bin": a description, not a destination
             if o.span[1] <= r.span[0]:
                 f.append("act:o_before_r")
                 between = [x for x in objs if x is not o and o.span[1] <= x.span[0] and x.span[1] <= r.span[0]
@@ -573,6 +621,12 @@ class Generator:
         elif any(x.phrase != "implicit" for x in regs) and not any(
                 x == "act:r_implicit_table" for x in f):
             f.append(f"act:{kind}:r_unused")
+        used_rel = o.symbol.get("rel") if o.symbol.group == SET else None
+        if o.symbol.group == SET:
+            for x in self.desc:  # a relation said next to the verb but not used by this reading
+                if x.depth == 1 and x.symbol.group == RELATION and x.symbol != used_rel:
+                    f.append("act:set_rel_unused")
+                    break
         if a is not None:
             f.append(f"act:arm_d{min(a.depth, 3)}")
             f.append(f"act:{kind}:arm")
@@ -590,12 +644,17 @@ class Generator:
                                                              "sequence", "never", "whenever", "repeat", "until")]
         states = [s for s in self.desc if s.symbol.kind == "state"]
         senses = [s for s in self.desc if s.symbol.kind == "sense"]
-        # The best-supported own actions (per kind) are wrapped and sequenced; the model scores all of them.
+        # The best own actions (per kind) are wrapped and sequenced; the model scores all of them.
+        if self.rank is not None and made:
+            scores = self.rank(made)
+            ranked = [c for _, _, c in sorted(zip(-np.asarray(scores), range(len(made)), made))]
+        else:
+            ranked = sorted(made, key=lambda c: (-_support(c), str(c.symbol)))
         by_kind: dict[str, list[Candidate]] = {}
-        for c in sorted(made, key=lambda c: (-_support(c), str(c.symbol))):
+        for c in ranked:
             by_kind.setdefault(c.symbol.kind, []).append(c)
-        own = [c for cs in by_kind.values() for c in cs[:2]]
-        own = sorted(own, key=lambda c: (-_support(c), str(c.symbol)))[:2 * TOP_ACTIONS]
+        own = [c for cs in by_kind.values() for c in cs[:2]][:2 * TOP_ACTIONS]
+        own += [c for c in made if c.symbol in self.keep and c not in own]
         inner = [(c.symbol, "own") for c in own] + [(s.symbol, "lift") for s in lifted if s.symbol.group == ACTION]
         for sym, how in inner:
             for w in ("whenever", "repeat"):
@@ -645,6 +704,9 @@ class Generator:
         objs = [s for s in self.desc if s.symbol.group in (OBJECT, SET) and s.symbol.kind not in ("table",)
                 and (s.symbol.kind != "object" or self.world.get(s.symbol.id).is_cube)][:4]
         regs = self.of_group(REGION)[:3]
+        for s in self.desc:  # "the right bin stays empty": the bin named alone
+            if s.symbol.kind == "object" and self.world.get(s.symbol.id).is_bin:
+                regs.append(Source(region_sym("in", s.symbol.id), s.phrase, s.depth, s.ptype, "implicit", s.span))
         for o in objs:
             out.append((Symbol.make("pick", object=o.symbol), ["nev:pick", f"nev:o_{o.symbol.group}"]))
             out.append((Symbol.make("place", object=o.symbol), ["nev:place_o", f"nev:o_{o.symbol.group}"]))
@@ -660,6 +722,8 @@ class Generator:
         arms = self.of_group(ARM)
         for a in arms:
             out.append((a.symbol, ["nev:arm"]))
+            other = "right" if a.symbol.get("arm") == "left" else "left"
+            out.append((arm_sym(other), ["nev:other_arm"]))  # "use only your left hand"
             for o in objs:  # "don't touch the blue ones with your left hand"
                 out.append((Symbol.make("pick", object=o.symbol, arm=a.symbol.get("arm")), ["nev:pick_arm"]))
         return out
@@ -670,6 +734,18 @@ def _support(c: Candidate) -> int:
     bad = ("act:arm_unused", "act:other_obj_closer_to_r", "act:o_ctx")
     return sum(1 for f in c.feats if f in good) - sum(1 for f in c.feats if f in bad) - \
         sum(1 for f in c.feats if f.endswith(":r_unused"))
+
+
+def _actions_in(sym: Symbol) -> list[Symbol]:
+    """The action symbols inside an instruction (both steps of a sequence, the rule of a wrapper)."""
+    if sym.group == ACTION:
+        return [sym]
+    out = []
+    for _, v in sym.args:
+        if isinstance(v, Symbol) and (v.group == ACTION or v.kind in ("sequence", "never", "whenever", "repeat",
+                                                                      "until")):
+            out += _actions_in(v)
+    return out
 
 
 def _first_arg(sym: Symbol | None, name: str) -> Symbol | None:

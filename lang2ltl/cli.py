@@ -45,14 +45,15 @@ def _available() -> dict[str, object]:
     for name, mod in COMMANDS.items():
         try:
             mods[name] = importlib.import_module(f"lang2ltl.commands.{mod}")
-        except ModuleNotFoundError as exc:
+        except ModuleNotFoundError as exc:  # `run` is added by the end-to-end work
             if exc.name != f"lang2ltl.commands.{mod}":
                 raise
     return mods
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="lang2ltl", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="lang2ltl", description="Ground spoken-style robot instructions, compile them to "
+                     "GR(1), synthesize and check a controller, and run it on a simulated Baxter.")
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress to stderr")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name, mod in _available().items():

@@ -77,11 +77,16 @@ def outcome_matches(entry, world, roots, texts) -> bool:
 
 
 def evaluate_entries(grounder: Grounder, entries: Sequence, parser: Parser | None = None, outcomes: bool = True,
-                     spacy_segmentation: bool = True, progress: Callable[[], None] | None = None) -> EvalReport:
+                     spacy_segmentation: bool = True, progress: Callable[[], None] | None = None,
+                     lexical_words: Sequence[str] | None = None) -> EvalReport:
+    """Score ``grounder`` on ``entries``. With ``lexical_words``, sentence accuracy counts only the
+    sentences that use one of them (the lexical holdout); the rest still feed monologue scores."""
     from corpora.stats import sentence_phenomena
     from .train import align
     parser = parser or Parser()
     rep = EvalReport()
+    import re as _re
+    held = {w.lower() for w in lexical_words} if lexical_words else None
     sent_ok = mono_ok = fs_ok = 0
     ph_ok = ph_n = 0
     spacy_ok = 0
@@ -96,8 +101,10 @@ def evaluate_entries(grounder: Grounder, entries: Sequence, parser: Parser | Non
         for i, (r, ann) in enumerate(zip(results, e.sentences)):
             gold_root = frozenset(parse_symbol(t, world) for t in ann.root.symbols)
             ok = r.root == gold_root
-            sent_ok += ok
             all_ok &= ok
+            if held is not None and not (set(_re.findall(r"[a-z]+", e.sentence_text(i).lower())) & held):
+                continue
+            sent_ok += ok
             task_ok[e.task].append(int(ok))
             ground_ms.append(r.ground_ms)
             parse_ms.append(r.sentence.parse_ms)
@@ -150,3 +157,71 @@ def _spacy_segmented(grounder: Grounder, parser: Parser, entry, world) -> int:
         if len(match) == 1 and match[0].root == gold_root:
             ok += 1
     return ok
+
+
+def fold_evaluation(entries: Sequence, folds: int, beam: int | None = None, mode: str = "hmdcg",
+                    outcomes: bool = False) -> dict[str, Any]:
+    """K-fold cross-validation within the given entries; folds are fixed by world id (sorted, round robin)."""
+    from .infer import DEFAULT_BEAM
+    from .train import train
+    worlds = sorted({e.world_id for e in entries})
+    fold_of = {w: i % folds for i, w in enumerate(worlds)}
+    scores = []
+    for k in range(folds):
+        tr = [e for e in entries if fold_of[e.world_id] != k]
+        te = [e for e in entries if fold_of[e.world_id] == k]
+        model = train(tr)
+        rep = evaluate_entries(Grounder(model, beam or DEFAULT_BEAM, mode), te, outcomes=outcomes,
+                               spacy_segmentation=False)
+        scores.append({"fold": k, "train": len(tr), "test": len(te),
+                       "sentence_accuracy": round(rep.sentence_accuracy, 4),
+                       "monologue_accuracy": round(rep.monologue_accuracy, 4)})
+    mean = sum(s["sentence_accuracy"] for s in scores) / len(scores)
+    return {"folds": scores, "sentence_accuracy": round(mean, 4)}
+
+
+def learning_curve(train_entries: Sequence, test_entries: Sequence, path: str, beam: int | None = None,
+                   mode: str = "hmdcg", fractions: Sequence[float] = (0.125, 0.25, 0.5, 0.75, 1.0)) -> list:
+    """Train on growing prefixes (by world, fixed order), score on the test entries, plot to a PNG."""
+    from .infer import DEFAULT_BEAM
+    from .train import train
+    worlds = sorted({e.world_id for e in train_entries})
+    points = []
+    for f in fractions:
+        keep = set(worlds[:max(1, int(round(f * len(worlds))))])
+        tr = [e for e in train_entries if e.world_id in keep]
+        model = train(tr)
+        rep = evaluate_entries(Grounder(model, beam or DEFAULT_BEAM, mode), test_entries, outcomes=False,
+                               spacy_segmentation=False)
+        points.append((sum(len(e.sentences) for e in tr), rep.sentence_accuracy))
+    plot_curve(points, path)
+    return points
+
+
+def plot_curve(points: Sequence[tuple[int, float]], path: str) -> None:
+    """A small line plot of (training sentences, accuracy), drawn with Pillow."""
+    import io as _io
+
+    from PIL import Image, ImageDraw
+    from .io import atomic_write_bytes
+    W, H, m = 640, 400, 50
+    img = Image.new("RGB", (W, H), "white")
+    d = ImageDraw.Draw(img)
+    d.line([(m, H - m), (W - m, H - m)], fill="black")
+    d.line([(m, m), (m, H - m)], fill="black")
+    xmax = max(p[0] for p in points) or 1
+    xy = [(m + (W - 2 * m) * x / xmax, H - m - (H - 2 * m) * y) for x, y in points]
+    d.line(xy, fill="blue", width=3)
+    for (x, y), (px, py) in zip(xy, points):
+        d.ellipse([x - 4, y - 4, x + 4, y + 4], fill="blue")
+        d.text((x - 10, y - 18), f"{py:.2f}", fill="black")
+    for frac in (0.0, 0.5, 1.0):
+        y = H - m - (H - 2 * m) * frac
+        d.text((10, y - 6), f"{frac:.1f}", fill="black")
+    d.text((W // 2 - 80, H - 30), "training sentences", fill="black")
+    d.text((m, 15), "sentence exact match on the test split", fill="black")
+    for x, (px, _) in zip(xy, points):
+        d.text((x[0] - 10, H - m + 5), str(px), fill="black")
+    buf = _io.BytesIO()
+    img.save(buf, format="PNG")
+    atomic_write_bytes(path, buf.getvalue())

@@ -167,7 +167,9 @@ class Grounder:
                 for h in combo:
                     merged.update(h.ground)
                 desc = _sources(sent, views, p, merged) + list(extra_sources)
-                cands = Generator(wf, ctx_used, plex, view.type, view.span, desc, adm, p.parent is None).generate()
+                rank = lambda cs, row=row: self.model.logits(row, [sorted(c.feats) for c in cs])  # noqa: E731
+                cands = Generator(wf, ctx_used, plex, view.type, view.span, desc, adm, p.parent is None,
+                                  rank).generate()
                 self.factor_evaluations += len(cands)
                 logits = self.model.logits(row, [sorted(c.feats) for c in cands])
                 for lp, chosen in kbest_assignments(logits, self.beam, log_count):

@@ -15,6 +15,17 @@ from typing import Any
 from .errors import BadInput
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def publish_mode(path: str | os.PathLike) -> None:
+    """Give a finished temporary file the mode a plain ``open`` would (mkstemp makes it 0600)."""
+    os.chmod(path, 0o666 & ~_umask())
+
+
 def _check_parent(path: Path) -> None:
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.is_dir():
@@ -33,6 +44,7 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
+        publish_mode(tmp)
         os.replace(tmp, path)
     except BaseException:
         try:
@@ -56,7 +68,8 @@ def atomic_write_json(path: str | os.PathLike, obj: Any, indent: int | None = 2)
 def temp_path_for(path: str | os.PathLike) -> Path:
     """A temporary sibling of ``path`` for writers that need a file name (video encoders).
 
-    Rename it over ``path`` with :func:`os.replace` when the file is complete.
+    Call :func:`publish_mode` on it and rename it over ``path`` with :func:`os.replace`
+    when the file is complete.
     """
     path = Path(path)
     _check_parent(path)

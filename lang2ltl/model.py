@@ -203,15 +203,35 @@ def objective(theta: np.ndarray, data: Dataset, l2: float) -> tuple[float, np.nd
     return value, grad
 
 
-def active_pairs(data: Dataset) -> tuple[np.ndarray, np.ndarray]:
+#: Symbol features that describe the world rather than the words: they may only be weighed against
+#: words (a spatial fact means something when the phrase says "left" or "front"), never alone.
+WORLD_ONLY = ("sp:",)
+#: Linguistic features that carry no words.
+STRUCTURAL = ("bias", "t=", "dep=", "hp=", "ct=", "root", "sent0", "num=", "first_in_sentence", "p=")
+
+
+def allowed_pair(ling: str, sym: str) -> bool:
+    """Whether weight W[ling, sym] is a parameter (world facts cross only with words)."""
+    return not (sym.startswith(WORLD_ONLY) and ling.startswith(STRUCTURAL))
+
+
+def active_pairs(data: Dataset, ling_names: Sequence[str] | None = None,
+                 sym_names: Sequence[str] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(ling, sym) index pairs that co-occur in some phrase's candidates: only these can move from zero."""
     ones = sp.csr_matrix((np.ones(len(data.rows)), data.Q.indices, data.Q.indptr), shape=data.Q.shape)
     G = (data.LT @ (data.P @ ones)).tocoo()
-    return G.row.astype(np.int64), G.col.astype(np.int64)
+    rows, cols = G.row.astype(np.int64), G.col.astype(np.int64)
+    if ling_names is not None and sym_names is not None:
+        bad_l = np.array([n.startswith(STRUCTURAL) for n in ling_names])
+        bad_s = np.array([n.startswith(WORLD_ONLY) for n in sym_names])
+        keep = ~(bad_l[rows] & bad_s[cols])
+        rows, cols = rows[keep], cols[keep]
+    return rows, cols
 
 
 def train_weights(data: Dataset, l2: float = 1.0, max_iter: int = 300, tol: float = 1e-5,
-                  init: np.ndarray | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+                  init: np.ndarray | None = None, names: tuple[Sequence[str], Sequence[str]] | None = None
+                  ) -> tuple[np.ndarray, dict[str, Any]]:
     """L-BFGS (scipy) on the objective, over the weights that can be nonzero; returns W and statistics.
 
     Weights of (l, q) pairs that never co-occur get a zero gradient and stay at
@@ -220,7 +240,7 @@ def train_weights(data: Dataset, l2: float = 1.0, max_iter: int = 300, tol: floa
     """
     from scipy.optimize import minimize
     nl, nq = data.shape
-    rows, cols = active_pairs(data)
+    rows, cols = active_pairs(data, *(names or (None, None)))
     flat = rows * nq + cols
 
     def f(theta_active: np.ndarray) -> tuple[float, np.ndarray]:

@@ -22,7 +22,7 @@ from ltl.synthesis import synthesize
 
 from .compiler import CompiledTask, compile_task
 from .discourse import Context, Instruction, run as run_discourse
-from .errors import Unrealizable
+from .errors import BadInput, Unrealizable
 from .executor import SymbolicRun, run_symbolic
 from .groundings import Groundings
 from .symbols import Symbol
@@ -184,3 +184,61 @@ def raise_if_unrealizable(outcome: Outcome) -> None:
     if outcome.realizable is False:
         raise Unrealizable(outcome.core_text or "the instructions cannot be carried out",
                            [f"[s{i}]" for i in outcome.core])
+
+
+# --------------------------------------------------------------------------- from text
+class NothingToDo(BadInput):
+    """A text in which no sentence grounds to an instruction."""
+
+
+@dataclass
+class Plan:
+    """What ``lang2ltl plan`` computes: the parse, the groundings, and the semantic outcome."""
+
+    parse: Any
+    groundings: Groundings
+    results: list
+    outcome: Outcome
+    timings: dict[str, float]
+
+    @property
+    def sentences(self) -> list[str]:
+        return [s.text for s in self.parse.sentences]
+
+
+def check_english(parse) -> None:
+    """Reject text that is not English: too few of its words are English words WordNet or spaCy know."""
+    from .lexicon import load_lexicon
+    from .parse import load_pipeline
+    lex = load_lexicon()
+    stop = load_pipeline().Defaults.stop_words
+    words = [t.lower for s in parse.sentences for t in s.tokens if t.text.isalpha()]
+    if not words:
+        raise NothingToDo("the text has no words")
+    known = sum(1 for w in words if w in stop or (lex.wordnet is not None and lex.wordnet.synsets(w))
+                or (lex.wordnet is None))
+    if len(words) >= 3 and known / len(words) < 0.5:
+        raise NothingToDo(f"the text does not look like English ({known} of {len(words)} words are English "
+                          "words); lang2ltl understands English instructions")
+
+
+def plan_text(world: World, text: str, grounder=None, parser=None, *, max_losses: int = DEFAULT_MAX_LOSSES,
+              sentences=None, execute: bool = True) -> Plan:
+    """Parse, ground (HMDCG), compile, synthesize, check and run one monologue symbolically."""
+    from .default_model import default_grounder
+    from .parse import Parser
+    parser = parser or Parser()
+    grounder = grounder or default_grounder()
+    t0 = time.perf_counter()
+    parse = parser.parse(text, sentences)
+    t1 = time.perf_counter()
+    check_english(parse)
+    groundings, results = grounder.ground(parse, world)
+    t2 = time.perf_counter()
+    roots = [r.root for r in results]
+    if not any(r for r in roots):
+        raise NothingToDo("nothing in the text could be understood as an instruction for the robot")
+    texts = [s.text for s in parse.sentences]
+    outcome = evaluate(world, roots, texts, phrase_index(groundings), max_losses=max_losses, execute=execute)
+    timings = {"parse_ms": (t1 - t0) * 1000, "ground_ms": (t2 - t1) * 1000, **outcome.timings}
+    return Plan(parse, groundings, results, outcome, timings)

@@ -52,7 +52,6 @@ ATOMS = {
     "colour": tuple(COLOURS),
     "type": TYPES,
     "arm": ARMS,
-    "by": ("colour",),
 }
 
 
@@ -139,8 +138,8 @@ _KIND_LIST = [
        ArgSpec("object", _OBJ_OR_SET, True), ArgSpec("region", (REGION,)), ArgSpec("arm", ("atom",))),
     _k("unstack", ACTION, "take object (and what is on it) down onto the table",
        ArgSpec("object", _OBJ_OR_SET, True), ArgSpec("arm", ("atom",))),
-    _k("sort", ACTION, "put each colour of the objects into its own bin",
-       ArgSpec("object", _OBJ_OR_SET, True), ArgSpec("by", ("atom",)), ArgSpec("arm", ("atom",))),
+    _k("sort", ACTION, "put each colour of the objects into its own bin (sorting is by colour)",
+       ArgSpec("object", _OBJ_OR_SET, True), ArgSpec("arm", ("atom",))),
     # temporal structure
     _k("sequence", TEMPORAL, "do first, then then", ArgSpec("first", _INSTRUCTION, True),
        ArgSpec("then", _INSTRUCTION, True)),

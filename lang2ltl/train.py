@@ -40,6 +40,8 @@ from .world import World
 logger = logging.getLogger(__name__)
 
 ALIGN_MIN = 0.5
+#: L2 regularization weight of the log-likelihood objective.
+L2 = 0.1
 #: Negatives kept per phrase (all positives are always kept); the rest are subsampled with weight 1/rate.
 NEGATIVE_RATE = 1.0
 ANCHOR_MIN_COUNT = 2
@@ -185,22 +187,27 @@ class Built:
 
 
 def build_examples(data: Sequence[AlignedSentence], anchors: dict[str, frozenset[str]], lexicon: Lexicon | None,
-                   rules: bool = True) -> Built:
+                   rules: bool = True, predicted: Sequence[dict[str, frozenset[Symbol]]] | None = None) -> Built:
+    """Examples for every aligned phrase. Descendants' groundings are the true ones, or, with
+    ``predicted`` (one mapping per sentence), what a first-round model predicted for them."""
     b = Built()
     cache: dict = {}
     wf_cache: dict[int, WorldFeatures] = {}
-    for a in data:
+    for k, a in enumerate(data):
         b.unaligned_spans += a.unaligned_spans
         wf = wf_cache.setdefault(id(a.world), WorldFeatures(a.world))
         views = phrase_views(a.sentence, lexicon, a.first)
+        children = a.gold if predicted is None else predicted[k]
         for p in a.sentence.bottom_up():
             if p.id not in a.gold:
                 continue
             view = views[p.id]
             plex = PhraseLexicon(view.content_words, anchors, lexicon, cache)
-            desc = _sources(a.sentence, views, p, a.gold)
-            cands = Generator(wf, a.context, plex, view.type, view.span, desc, None, p.parent is None).generate()
+            desc = _sources(a.sentence, views, p, children)
             gold = a.gold[p.id]
+            keep = frozenset(sub for g in gold for sub in g.walk())
+            cands = Generator(wf, a.context, plex, view.type, view.span, desc, None, p.parent is None,
+                              keep=keep).generate()
             have = {c.symbol for c in cands}
             b.unreachable += len(gold - have)
             b.positives += len(gold & have)
@@ -221,6 +228,13 @@ def build_examples(data: Sequence[AlignedSentence], anchors: dict[str, frozenset
                 b.rule_cands.append(rc)
                 b.rule_labels.append(rl)
     return b
+
+
+def _names(index: dict[str, int]) -> list[str]:
+    out = [""] * len(index)
+    for f, i in index.items():
+        out[i] = f
+    return out
 
 
 def _index(feature_lists: Iterable[Iterable[str]], min_count: int = 1) -> dict[str, int]:
@@ -265,18 +279,22 @@ def to_dataset(ling_lists, cand_lists, label_lists, ling_index, sym_index, negat
     return Dataset(L, Q, np.asarray(phrase_of, dtype=np.int64), np.asarray(y), np.asarray(weight))
 
 
-def train(entries: Sequence, l2: float = 1.0, max_iter: int = 300, negative_rate: float = NEGATIVE_RATE,
+def train(entries: Sequence, l2: float = L2, max_iter: int = 300, negative_rate: float = NEGATIVE_RATE,
           parser: Parser | None = None, lexicon: Lexicon | None | bool = True, families: Sequence[str] = (),
-          progress=None) -> Model:
-    """Train a model on corpus entries. ``families`` lists feature-family prefixes to drop (ablations)."""
+          rounds: int = 2, beam: int = 3, progress=None) -> Model:
+    """Train a model on corpus entries. ``families`` lists feature-family prefixes to drop (ablations).
+
+    With ``rounds=2`` a second round adds examples whose descendants carry the first
+    round's predictions (the true labels stay), warm-started from the first round.
+    """
     t0 = time.perf_counter()
     lex = load_lexicon() if lexicon is True else (lexicon or None)
     data = aligned_sentences(entries, parser)
     t_parse = time.perf_counter()
     anchors = learn_anchors(data)
     built = build_examples(data, anchors, lex)
+    drop = tuple(families)
     if families:
-        drop = tuple(families)
         built.ling = [[f for f in fl if not f.startswith(drop)] for fl in built.ling]
         built.cands = [[[f for f in c if not f.startswith(drop)] for c in cs] for cs in built.cands]
     t_feats = time.perf_counter()
@@ -285,16 +303,48 @@ def train(entries: Sequence, l2: float = 1.0, max_iter: int = 300, negative_rate
     sym_index.pop("bias", None)
     sym_index = {f: i for i, f in enumerate(sorted(sym_index))}
     ds = to_dataset(built.ling, built.cands, built.labels, ling_index, sym_index, negative_rate)
-    W, stats = train_weights(ds, l2=l2, max_iter=max_iter)
+    W, stats = train_weights(ds, l2=l2, max_iter=max_iter, names=(_names(ling_index), _names(sym_index)))
     rule_sym = {f: i for i, f in enumerate(sorted({f for cs in built.rule_cands for c in cs for f in c}))}
     rds = to_dataset(built.ling, built.rule_cands, built.rule_labels, ling_index, rule_sym)
     RW, rstats = train_weights(rds, l2=l2, max_iter=max_iter)
     CW = train_counts(ds.L, np.asarray(built.counts), l2=l2)
+    stats2 = None
+    if rounds >= 2:
+        # Round 2: parents learn from the children groundings the model really predicts, so they can
+        # correct the usual mistakes (a noun phrase that could not see a relation spaCy put elsewhere).
+        first = Model(ling_index, sym_index, W, anchors, RW, rule_sym, CW, {})
+        from .infer import Grounder
+        g = Grounder(first, beam=beam, mode="mdcg", lexicon=lex)
+        predicted = [g.ground_sentence(a.sentence, a.world, a.context, a.first).phrases for a in data]
+        b2 = build_examples(data, anchors, lex, rules=False, predicted=predicted)
+        if families:
+            b2.ling = [[f for f in fl if not f.startswith(drop)] for fl in b2.ling]
+            b2.cands = [[[f for f in c if not f.startswith(drop)] for c in cs] for cs in b2.cands]
+        ling_all = built.ling + b2.ling
+        cands_all = built.cands + b2.cands
+        labels_all = built.labels + b2.labels
+        ling2 = _index(ling_all)
+        sym2 = _index(f for cs in cands_all for f in cs)
+        sym2.pop("bias", None)
+        sym2 = {f: i for i, f in enumerate(sorted(sym2))}
+        init = np.zeros((len(ling2), len(sym2)))
+        li = np.array([ling2[f] for f in ling_index]), np.array([ling_index[f] for f in ling_index])
+        sj = [(sym2[f], j) for f, j in sym_index.items() if f in sym2]
+        init[np.ix_(li[0], [a for a, _ in sj])] = W[np.ix_(li[1], [b for _, b in sj])]
+        ds = to_dataset(ling_all, cands_all, labels_all, ling2, sym2, negative_rate)
+        W, stats2 = train_weights(ds, l2=l2, max_iter=max_iter, init=init, names=(_names(ling2), _names(sym2)))
+        RW2 = np.zeros((len(ling2), RW.shape[1]))
+        RW2[li[0]] = RW[li[1]]
+        CW2 = np.zeros((len(ling2), CW.shape[1]))
+        CW2[li[0]] = CW[li[1]]
+        ling_index, sym_index, RW, CW = ling2, sym2, RW2, CW2
+        built.unreachable += b2.unreachable
     t1 = time.perf_counter()
     meta = {"entries": [e.id for e in entries], "sentences": len(data), "phrases": built.phrases,
             "examples": int(ds.y.size), "positives": built.positives, "unreachable": built.unreachable,
             "unaligned_spans": built.unaligned_spans, "l2": l2, "negative_rate": negative_rate,
-            "dropped_families": list(families), "optimizer": stats, "rule_optimizer": rstats,
+            "dropped_families": list(families), "optimizer": stats, "optimizer_round2": stats2, "rounds": rounds,
+            "rule_optimizer": rstats,
             "timings_ms": {"parse": round((t_parse - t0) * 1000, 1), "features": round((t_feats - t_parse) * 1000, 1),
                            "optimize": round((t1 - t_feats) * 1000, 1), "total": round((t1 - t0) * 1000, 1)},
             "lexicon": lex is not None}

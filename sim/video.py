@@ -31,7 +31,7 @@ import mujoco
 import numpy as np
 
 from lang2ltl.errors import BadInput
-from lang2ltl.io import atomic_write_bytes, temp_path_for
+from lang2ltl.io import atomic_write_bytes, publish_mode, temp_path_for
 
 from .backend import INSTALL_HINT
 
@@ -165,6 +165,7 @@ class VideoRecorder:
         self._closed = True
         try:
             self._writer.close()
+            publish_mode(self._tmp)
             os.replace(self._tmp, self.config.path)
         finally:
             self.camera.close()
