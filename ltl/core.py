@@ -81,7 +81,7 @@ def minimal_core(enc: Encoding, robotics_init: bool = False) -> list[Key]:
             return True
         tests += 1
         game = build_game(enc, subset | fixed, robotics_init=robotics_init)
-        unreal = not solve(game, record=False, reorder_passes=None).realizable
+        unreal = not solve(game, record=False, reorder=None).realizable
         (unrealizable_sets if unreal else realizable_sets).append(subset)
         return unreal
 

@@ -177,7 +177,7 @@ def counterstrategy(game: Game) -> Counterstrategy:
     """A run of the environment's winning strategy on the (unrealizable) ``game``."""
     enc, bdd, spec = game.enc, game.bdd, game.spec
     inputs, outputs = tuple(spec.inputs), tuple(spec.outputs)
-    sol = solve(game, record=False, early_stop=False, reorder_passes=None)
+    sol = solve(game, record=False, early_stop=False, reorder=None)
     win = sol.winning
     names = {k: spec.conjunct_name(*k) for k, _ in game.sys_init_parts + game.sys_trans_parts}
 

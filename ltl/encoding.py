@@ -52,7 +52,9 @@ def new_manager(memory_bytes: int | None = None) -> Any:
             total = None
         memory_bytes = min(2 * 2**30, total // 4) if total else 2**30
     bdd = _backend.BDD(memory_estimate=min(memory_bytes, 2**26), initial_cache_size=2**12)
-    bdd.configure(max_memory=memory_bytes, loose_up_to=max(memory_bytes // 160, 2**16))
+    # Sifting may grow the BDDs by 5% while moving a variable (CUDD's default is 20%):
+    # cheaper reorderings that find orders as good (see bench/results).
+    bdd.configure(max_memory=memory_bytes, loose_up_to=max(memory_bytes // 160, 2**16), max_growth=1.05)
     return bdd
 
 
@@ -75,10 +77,57 @@ def restrict(bdd: Any, values: Mapping[str, bool], u: BDDNode) -> BDDNode:
     return bdd.let(dict(values), u) if values else u
 
 
-class Encoding:
-    """The variables of ``spec`` as BDD bits, and a memoised formula-to-BDD translation."""
+def force_order(spec: Spec, iterations: int = 30) -> list[str]:
+    """A static variable order that keeps variables of the same constraints together.
 
-    def __init__(self, spec: Spec, bdd: Any | None = None):
+    The FORCE heuristic (Aloul, Markov, Sakallah, "FORCE: a fast and easy-to-implement
+    variable-ordering heuristic", GLSVLSI 2003): each conjunct (each top-level ``&``
+    argument) is a hyperedge over its variables; every variable moves to the mean centre
+    of its hyperedges, repeatedly, and the order with the smallest total edge span wins.
+    Starts from the declaration order, so it never does worse than that by this measure.
+    """
+    names = [v.name for v in spec.variables]
+    edges: list[list[str]] = []
+    for section in ("env_init", "sys_init", "env_trans", "sys_trans", "env_liveness", "sys_liveness"):
+        for c in spec.section(section):
+            parts = c.formula.args if isinstance(c.formula, And) else (c.formula,)
+            for part in parts:
+                support = sorted({n.name for n in iter_nodes(part) if isinstance(n, (Var, Bit, IntVar))})
+                if len(support) > 1:
+                    edges.append(support)
+    pos = {n: float(k) for k, n in enumerate(names)}
+    if not edges:
+        return names
+
+    def span(p: Mapping[str, float]) -> float:
+        return sum(max(p[v] for v in e) - min(p[v] for v in e) for e in edges)
+
+    best, best_span = dict(pos), span(pos)
+    for _ in range(iterations):
+        total = {n: 0.0 for n in names}
+        count = {n: 0 for n in names}
+        for e in edges:
+            centre = sum(pos[v] for v in e) / len(e)
+            for v in e:
+                total[v] += centre
+                count[v] += 1
+        target = {n: (total[n] / count[n] if count[n] else pos[n]) for n in names}
+        order = sorted(names, key=lambda n: (target[n], pos[n]))
+        pos = {n: float(k) for k, n in enumerate(order)}
+        s = span(pos)
+        if s < best_span:
+            best, best_span = dict(pos), s
+    return sorted(names, key=best.__getitem__)
+
+
+class Encoding:
+    """The variables of ``spec`` as BDD bits, and a memoised formula-to-BDD translation.
+
+    ``order``: ``"force"`` (default) declares the variables in :func:`force_order`;
+    ``"declared"`` keeps the spec's order (inputs, then outputs), like slugs.
+    """
+
+    def __init__(self, spec: Spec, bdd: Any | None = None, order: str = "force"):
         self.spec = spec
         self.bdd = bdd if bdd is not None else new_manager()
         #: variable name -> its current-state bit names, least significant first
@@ -91,7 +140,13 @@ class Encoding:
                 names = [v.name] if v.is_bool else [f"{v.name}@{i}" for i in range(v.nbits)]
                 self.bits[v.name] = names
                 owner.extend(names)
-        for name in self.pre_in + self.pre_out:
+        if order == "force":
+            declared = [b for name in force_order(spec) for b in self.bits[name]]
+        elif order == "declared":
+            declared = self.pre_in + self.pre_out
+        else:
+            raise ValueError(f"unknown variable order {order!r}")
+        for name in declared:
             self.bdd.add_var(name)
             self.bdd.add_var(name + "'")
         self.post_in = [b + "'" for b in self.pre_in]

@@ -13,10 +13,12 @@ The names ``z``, ``y``, ``x`` follow the paper.
 
 Speed-ups over the textbook loop (each measured in ``bench/results``):
 
-- Gauss-Seidel update of ``z``: goal ``j`` uses ``z`` already narrowed by goals
-  ``0..j-1`` of the same pass. Every step maps a superset of the winning region ``W`` to
-  a superset of ``W`` and the loop stops at a post-fixpoint, which for a greatest
-  fixpoint can only be ``W``; it saves about half of the outer passes;
+- Gauss-Seidel update of ``z``: goal ``j`` uses ``z`` already narrowed by the goals
+  computed before it. Every step maps a superset of the winning region ``W`` to a
+  superset of ``W`` and the loop stops at a post-fixpoint, which for a greatest
+  fixpoint can only be ``W``; it saves about half of the outer passes. Goals whose
+  ``z`` has not changed since their last computation are not recomputed;
+- ``mu Y`` stops as soon as ``Y`` covers ``z`` (it cannot grow further);
 - every ``x`` is intersected with ``z`` (``nu X. z & cox(...)``). ``W`` is contained in
   every ``z``, so the intersection removes only states that cannot win, and the final
   pass (``z = W``) computes the same iterates;
@@ -25,8 +27,10 @@ Speed-ups over the textbook loop (each measured in ``bench/results``):
   by monotonicity every iterate of the new pass lies below the old one, and the greatest
   fixpoint below the old value is the one wanted (Browne, Clarke, Jha, Long, Marrero,
   "An improved algorithm for the evaluation of fixpoint expressions", TCS 178, 1997);
-- dynamic reordering (CUDD group sifting) runs while the BDDs are built and during the
-  first pass only;
+- variables start in a static FORCE order (:func:`ltl.encoding.force_order`); dynamic
+  reordering (CUDD group sifting, 5% growth allowed) runs while the BDDs are built and,
+  if a fixpoint step is slow on that order, for one pass of the fixpoint (see
+  :func:`solve`);
 - the initial condition is checked against every partial ``z``: ``z`` only shrinks, so
   once no initial state wins, the spec is unrealizable and the solver stops early
   (most candidates tried by the core search stop this way).
@@ -34,6 +38,7 @@ Speed-ups over the textbook loop (each measured in ``bench/results``):
 from __future__ import annotations
 
 import logging
+import time
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -45,14 +50,38 @@ logger = logging.getLogger(__name__)
 
 @dataclass
 class Iterates:
-    """What strategy extraction needs from the last pass of the outer fixpoint.
+    """What strategy extraction needs from the fixpoint, once ``z`` is the winning set.
 
-    ``layers[j][r] = (y, [x_0 .. x_{m-1}])``: ``y`` is the ``Y`` iterate *before* step ``r``
-    of goal ``j`` and ``x_i`` the ``nu X`` found in that step for environment goal ``i``.
+    ``x[(j, r, i)]`` is the ``nu X`` of step ``r`` of the ``Y`` loop of goal ``j`` for
+    environment goal ``i``, and ``steps[j]`` the number of steps. :meth:`entries` gives,
+    in the order found, ``(x, target, moves)`` per ``(r, i)``: the transitions aimed at,
+    ``(J_j & Z') | Y_r' | (!E_i & X')``, and the (state, next input) pairs with a move into
+    them. The fixpoint records them when that is cheap (no reordering going on: kept BDDs
+    make sifting slow) and they are recomputed from ``x`` otherwise; both give the same BDDs.
     """
 
     z: BDDNode
-    layers: list[list[tuple[BDDNode, list[BDDNode]]]] = field(default_factory=list)
+    x: dict[tuple[int, int, int], BDDNode]
+    steps: list[int]
+    recorded: list[list[tuple[BDDNode, BDDNode, BDDNode]] | None] = field(default_factory=list)
+
+    def entries(self, game: Game, j: int) -> list[tuple[BDDNode, BDDNode, BDDNode]]:
+        if j < len(self.recorded) and self.recorded[j] is not None:
+            return self.recorded[j]  # type: ignore[return-value]
+        enc, bdd = game.enc, game.bdd
+        live = game.sys_live[j] & enc.prime(self.z)
+        y = bdd.false
+        out = []
+        for r in range(self.steps[j]):
+            target = live | enc.prime(y)
+            y_next = y
+            for i, env_goal in enumerate(game.env_live):
+                x = self.x[(j, r, i)]
+                aim = target | (enc.prime(x) & ~env_goal)
+                out.append((x, aim, game.cox_moves(aim)[1]))
+                y_next |= x
+            y = y_next
+        return out
 
 
 @dataclass
@@ -62,66 +91,112 @@ class Solution:
     winning: BDDNode | None  # None when stopped early
     realizable: bool
     iterates: Iterates | None
-    z_iterations: int
+    goal_rounds: int  # computations of one goal's mu Y (a full pass is one per goal)
     stopped_early: bool
 
 
+#: Adaptive reordering: ``cox`` steps slower than SLOW_STEP_S (CPU seconds) count as slow;
+#: once they add up to SLOW_TOTAL_S the static order is judged poor and sifting starts.
+SLOW_STEP_S = 0.005
+SLOW_TOTAL_S = 0.03
+
+
 def solve(game: Game, record: bool = True, early_stop: bool = True,
-          reorder_passes: int | None = 1) -> Solution:
+          reorder: str | None = "adaptive") -> Solution:
     """The winning region of ``game`` and, if ``record``, the iterates of its last pass.
 
-    ``reorder_passes``: dynamic reordering stays on for this many passes of the outer
-    fixpoint and is then switched off (the order found in the first pass is good, and
-    later sifting costs more than it saves); None leaves the setting alone.
+    The outer fixpoint is a worklist over the goals: goal ``j`` is recomputed only if
+    ``z`` changed since it was last computed, so the confirming pass of the textbook loop
+    shrinks to the goals computed before the last change.
+
+    ``reorder`` is the dynamic-reordering policy during the fixpoint: ``"first-pass"``
+    keeps CUDD's automatic sifting on for the first pass' worth of goal rounds (one
+    round per goal) and then switches it off, because the order found by then is good
+    and later sifting costs more than it saves. ``"adaptive"`` (the default) first runs on
+    the static order with sifting off; once the ``cox`` steps slower than
+    :data:`SLOW_STEP_S` add up to :data:`SLOW_TOTAL_S` of CPU time (a sign of a poor
+    order) it sifts once and continues as ``"first-pass"``. Small robot specs never
+    switch (their slowest step takes about 13 ms, their typical one 0.5 ms); the AMBA
+    specs switch within a few dozen steps. None leaves the manager's setting alone.
     """
     bdd = game.bdd
     enc = game.enc
+    n_goals = len(game.sys_live)
     z = bdd.true
-    memo: dict[tuple[int, int, int], BDDNode] = {}  # (j, r, i) -> x of the previous pass
-    passes = 0
-    while True:
-        passes += 1
-        if reorder_passes is not None and passes == reorder_passes + 1:
+    memo: dict[tuple[int, int, int], BDDNode] = {}  # (j, r, i) -> x of the previous round
+    used: list[BDDNode | None] = [None] * n_goals  # the z goal j was last computed with
+    recorded: list[list[tuple[BDDNode, BDDNode, BDDNode]] | None] = [None] * n_goals
+    steps = [0] * n_goals
+    rounds = 0
+    j = 0
+    reorder_until = n_goals if reorder == "first-pass" else 0
+    watch = reorder == "adaptive"
+    slow = 0.0
+    if reorder is not None:
+        bdd.configure(reordering=reorder_until > 0)
+    reordering = bool(bdd.configure()["reordering"]) if hasattr(bdd, "configure") else False
+    while not all(u is not None and u == z for u in used):
+        if used[j] is not None and used[j] == z:
+            j = (j + 1) % n_goals  # nothing changed since goal j was computed
+            continue
+        rounds += 1
+        if reorder is not None and rounds == reorder_until + 1:
             bdd.configure(reordering=False)
-        z_old = z
-        layers_all: list[list[tuple[BDDNode, list[BDDNode]]]] = []
-        for j, goal in enumerate(game.sys_live):
-            # Gauss-Seidel: goal j already sees the z narrowed by goals 0..j-1.
-            live = goal & enc.prime(z)
-            y = bdd.false
-            layers: list[tuple[BDDNode, list[BDDNode]]] = []
-            r = 0
-            while True:
-                target = live | enc.prime(y)
-                xs: list[BDDNode] = []
-                y_next = y
-                for i, env_goal in enumerate(game.env_live):
-                    x = memo.get((j, r, i), bdd.true) & z
-                    avoid = ~env_goal
-                    while True:
-                        x_next = game.cox(target | (enc.prime(x) & avoid)) & z
-                        if x_next == x:
-                            break
-                        x = x_next
-                    memo[(j, r, i)] = x
-                    xs.append(x)
-                    y_next |= x
-                if record:
-                    layers.append((y, xs))
-                r += 1
-                if y_next == y:
-                    break
-                y = y_next
-            for key in [k for k in memo if k[0] == j and k[1] >= r]:
-                del memo[key]  # positions the next pass may not reach
-            z = z & y
-            layers_all.append(layers)
-            if early_stop and not game.init_ok(z):
-                logger.debug("initial condition fails in pass %d after goal %d", passes, j)
-                return Solution(None, False, None, passes, True)
-        if z == z_old:
-            break
+            reordering = False
+
+        goal = game.sys_live[j]
+        # Gauss-Seidel: goal j sees the z narrowed by every goal computed before it.
+        live = goal & enc.prime(z)
+        y = bdd.false
+        keep = record and not reordering  # kept BDDs make sifting slow
+        layers: list[tuple[BDDNode, BDDNode, BDDNode]] = []
+        r = 0
+        while True:
+            target = live | enc.prime(y)
+            y_next = y
+            for i, env_goal in enumerate(game.env_live):
+                x = memo.get((j, r, i), bdd.true) & z
+                avoid = ~env_goal
+                while True:
+                    aim = target | (enc.prime(x) & avoid)
+                    started = time.process_time() if watch else 0.0
+                    pre, moves = game.cox_moves(aim)
+                    if watch:
+                        took = time.process_time() - started
+                        slow += took if took > SLOW_STEP_S else 0.0
+                    if watch and slow > SLOW_TOTAL_S:
+                        watch = False  # poor static order: sift now, then as "first-pass"
+                        bdd.reorder()
+                        bdd.configure(reordering=True)
+                        reordering, keep = True, False
+                        recorded = [None] * n_goals
+                        reorder_until = rounds + n_goals
+                        logger.debug("slow step in goal round %d: reordering", rounds)
+                    x_next = pre & z
+                    if x_next == x:
+                        break
+                    x = x_next
+                memo[(j, r, i)] = x
+                if keep:
+                    layers.append((x, aim, moves))
+                y_next |= x
+            r += 1
+            stable = y_next == y or y_next == z  # y cannot grow beyond z
+            y = y_next
+            if stable:
+                break
+        for key in [k for k in memo if k[0] == j and k[1] >= r]:
+            del memo[key]  # positions the next round may not reach
+        z_new = z & y
+        used[j] = z_new if z_new == z else z
+        z = z_new
+        recorded[j] = layers if keep else None
+        steps[j] = r
+        if early_stop and not game.init_ok(z):
+            logger.debug("initial condition fails after %d goal rounds (goal %d)", rounds, j)
+            return Solution(None, False, None, rounds, True)
+        j = (j + 1) % n_goals
     realizable = game.init_ok(z)
-    its = Iterates(z, layers_all) if record else None
-    logger.debug("winning set after %d passes; realizable=%s", passes, realizable)
-    return Solution(z, realizable, its, passes, False)
+    its = Iterates(z, memo, steps, recorded) if record else None
+    logger.debug("winning set after %d goal rounds; realizable=%s", rounds, realizable)
+    return Solution(z, realizable, its, rounds, False)

@@ -53,9 +53,14 @@ class Game:
         ``x'``), computed as two conjoin-and-quantify passes so the conjunction with the
         transition relation is never built.
         """
+        return self.cox_moves(target)[0]
+
+    def cox_moves(self, target: BDDNode) -> tuple[BDDNode, BDDNode]:
+        """:meth:`cox` and the ``(state, next input)`` pairs that have a move into ``target``
+        (``exists y'. sys_trans & target``), which strategy extraction reuses."""
         enc = self.enc
-        u = and_exists(self.sys_trans, target, enc.post_out)
-        return or_forall(~self.env_trans, u, enc.post_in)
+        moves = and_exists(self.sys_trans, target, enc.post_out)
+        return or_forall(~self.env_trans, moves, enc.post_in), moves
 
     def env_pre(self, target: BDDNode) -> BDDNode:
         """States from which the environment can force the next transition into ``target``.

@@ -7,8 +7,10 @@ fixpoint pass give transition sets, in the order they were found::
 
     T(j, r, i) = sys_trans & ((J_j & Z') | Y(j, r)' | (!E_i & X(j, r, i)'))
 
-and the strategy relation ``S_j`` takes, for each state and next input, the *first*
-``T(j, r, i)`` that has a move. Along any play the rank ``(r, i)`` never increases, and
+and the strategy ``S_j`` takes, for each state and next input, the *first*
+``T(j, r, i)`` that has a move. ``S_j`` is never built as one BDD: it is evaluated per
+state (a few cofactors of BDDs the fixpoint already computed), which costs far less than
+the whole relation for the few hundred states a robot controller reaches. Along any play the rank ``(r, i)`` never increases, and
 while it stays put the environment misses goal ``E_i``, so either the environment
 breaks an assumption or ``J_j`` is reached; then ``j`` advances (past every goal the
 same transition also meets, slugs' "stuttering avoidance").
@@ -42,22 +44,9 @@ class Strategy:
         self.bdd = game.bdd
         self.winning = iterates.z
         enc, bdd = self.enc, self.bdd
-        zp = enc.prime(iterates.z)
-        self.relations: list[BDDNode] = []
-        for j, goal in enumerate(game.sys_live):
-            live = goal & zp
-            covered = bdd.false
-            rel = bdd.false
-            for y, xs in iterates.layers[j]:
-                target = live | enc.prime(y)
-                for i, x in enumerate(xs):
-                    paths = game.sys_trans & (target | (enc.prime(x) & ~game.env_live[i]))
-                    new = bdd.exist(enc.post_out, paths) & ~covered
-                    if new == bdd.false:
-                        continue
-                    rel |= new & paths
-                    covered |= new
-            self.relations.append(rel)
+        #: per goal, the (moves, target) entries in priority order
+        self.entries: list[list[tuple[BDDNode, BDDNode]]] = [
+            [(moves, aim) for _, aim, moves in iterates.entries(game, j)] for j in range(len(game.sys_live))]
         if game.robotics_init:
             self.init = game.env_init & game.sys_init
         else:
@@ -68,7 +57,7 @@ class Strategy:
 
     @property
     def num_goals(self) -> int:
-        return len(self.relations)
+        return len(self.entries)
 
     # ------------------------------------------------------------ determinisation
     def _prefer(self, rel: BDDNode, bits: Sequence[str], current: Mapping[str, bool] | None) -> BDDNode:
@@ -80,7 +69,8 @@ class Strategy:
         for k, b in enumerate(live):
             pref = current[self.enc.unprime_map.get(b, b)] if current is not None else False
             lit = bdd.var(b) if pref else ~bdd.var(b)
-            can = and_exists(rel, lit, live[k + 1:]) if k + 1 < len(live) else restrict(bdd, {b: pref}, rel)
+            # can the preferred value of b be completed by some value of the later bits?
+            can = and_exists(rel, lit, live[k:])
             rel = rel & bdd.ite(can, lit, ~lit)
         # Bits the relation does not mention keep their preferred value too.
         fixed = {b: (current[self.enc.unprime_map.get(b, b)] if current is not None else False)
@@ -112,30 +102,70 @@ class Strategy:
 
     # ------------------------------------------------------------ moves
     def _state_rel(self, state: Bits, j: int) -> tuple[BDDNode, dict[str, bool]]:
+        """The moves of ``S_j`` from one state, over next bits: for each next input the
+        environment allows, the responses of the first entry that has one."""
         cur = dict(zip(self.enc.pre, state))
         bdd = self.bdd
-        rel = restrict(bdd, cur, self.relations[j]) & restrict(bdd, cur, self.game.env_trans)
-        return rel, cur
+        todo = restrict(bdd, cur, self.game.env_trans)
+        rel = bdd.false
+        for moves, aim in self.entries[j]:
+            if todo == bdd.false:
+                break
+            m = restrict(bdd, cur, moves) & todo
+            if m == bdd.false:
+                continue
+            rel |= m & restrict(bdd, cur, aim)
+            todo &= ~m
+        return rel & restrict(bdd, cur, self.game.sys_trans), cur
+
+    def _choose(self, rel: BDDNode, cur: Mapping[str, bool]) -> dict[str, bool]:
+        """Next outputs for one next input: ``rel`` is over next outputs only (non-empty);
+        each output bit in order keeps its current value if some completion allows it."""
+        bdd, enc = self.bdd, self.enc
+        support = bdd.support(rel)
+        out: dict[str, bool] = {}
+        for b in enc.post_out:
+            pref = cur[enc.unprime_map[b]]
+            if b in support:
+                r = bdd.let({b: pref}, rel)
+                if r == bdd.false:
+                    pref = not pref
+                    r = bdd.let({b: pref}, rel)
+                rel = r
+            out[b] = pref
+        return out
 
     def moves(self, state: Bits, j: int) -> Iterator[tuple[Bits, int]]:
-        """Every ``(next state, next goal)`` for the next inputs the environment may choose."""
+        """Every ``(next state, next goal)`` for the next inputs the environment may choose.
+
+        The relation is cofactored to the state (small BDDs over next bits); the next
+        inputs for which every output can stay unchanged are enumerated at once, and the
+        others one by one through :meth:`_choose`, exactly as :meth:`successor` does.
+        """
         enc, bdd = self.enc, self.bdd
         rel, cur = self._state_rel(state, j)
         if rel == bdd.false:
             return
-        stay_cube = {b + "'": cur[b] for b in enc.pre_out}
-        stay_inputs = restrict(bdd, stay_cube, rel) if stay_cube else rel
-        det = rel & bdd.cube(stay_cube) & stay_inputs if stay_cube else rel
-        rest = rel & ~stay_inputs
-        if rest != bdd.false:
-            det = det | self._prefer(rest, enc.post_out, cur)
         goal = restrict(bdd, cur, self.game.sys_live[j])
+        post = enc.post
+        stay_cube = {b + "'": cur[b] for b in enc.pre_out}
+        if stay_cube:
+            stay_inputs = restrict(bdd, stay_cube, rel)
+            rest = rel & ~stay_inputs
+            det = stay_inputs & bdd.cube(stay_cube)
+        else:
+            rest, det = bdd.false, rel
         for part, hit in ((det & goal, True), (det & ~goal, False)):
             if part == bdd.false:
                 continue
             for a in bdd._pick_iter(part, care_vars=self._post_set):
-                nxt = tuple(a[b] for b in enc.post)
-                yield nxt, (self._advance(cur, a, j) if hit else j)
+                yield tuple([a[b] for b in post]), (self._advance(cur, a, j) if hit else j)
+        if rest == bdd.false:
+            return
+        for x in bdd._pick_iter(bdd.exist(enc.post_out, rest), care_vars=self._in_set):
+            a = {**x, **self._choose(bdd.let(x, rest) if x else rest, cur)}
+            hit = restrict(bdd, a, goal) == bdd.true
+            yield tuple([a[b] for b in post]), (self._advance(cur, a, j) if hit else j)
 
     def successor(self, state: Bits, j: int, in_bits: Mapping[str, bool]) -> tuple[Bits, int] | None:
         """The move for one next input (primed bit names), or None if it has no move."""
@@ -144,13 +174,7 @@ class Strategy:
         rel = restrict(bdd, dict(in_bits), rel)
         if rel == bdd.false:
             return None
-        stay_cube = {b + "'": cur[b] for b in enc.pre_out}
-        if stay_cube and restrict(bdd, stay_cube, rel) != bdd.false:
-            out = stay_cube
-        else:
-            det = self._prefer(rel, enc.post_out, cur)
-            out = bdd.pick(det, care_vars=set(enc.post_out)) or {}
-        a = {**in_bits, **out}
+        a = {**in_bits, **self._choose(rel, cur)}
         nxt = tuple(a.get(b, False) for b in enc.post)
         hit = restrict(bdd, {**cur, **a}, self.game.sys_live[j]) == bdd.true
         return nxt, (self._advance(cur, a, j) if hit else j)

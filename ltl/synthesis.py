@@ -88,8 +88,9 @@ def synthesize(spec: Spec, *, robotics_init: bool = False, explicit_limit: int =
 
     - ``explicit_limit``: at most this many explicit states, else a symbolic controller
       (0 always gives a symbolic one);
-    - ``reorder``: CUDD dynamic reordering while building and during the first pass
-      of the fixpoint (off: keep the declaration order, interleaved current/next);
+    - ``reorder``: CUDD dynamic reordering while building, and during the fixpoint when
+      it is slow on the static order (see :func:`ltl.fixpoint.solve`); off keeps the
+      static FORCE order throughout;
     - ``want_strategy``: build a controller when realizable;
     - ``want_core``: when unrealizable, find a minimal core and a counterstrategy run.
     """
@@ -98,9 +99,9 @@ def synthesize(spec: Spec, *, robotics_init: bool = False, explicit_limit: int =
     if not reorder:
         enc.bdd.configure(reordering=False)
     game = build_game(enc, robotics_init=robotics_init)
-    sol = solve(game, record=want_strategy, reorder_passes=1 if reorder else None)
+    sol = solve(game, record=want_strategy, reorder="adaptive" if reorder else None)
     t1 = time.perf_counter()
-    stats: dict[str, Any] = {"passes": sol.z_iterations, "stopped_early": sol.stopped_early}
+    stats: dict[str, Any] = {"goal_rounds": sol.goal_rounds, "stopped_early": sol.stopped_early}
     realizability_ms = (t1 - t0) * 1e3
     controller = None
     core = counter = None

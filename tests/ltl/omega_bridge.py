@@ -53,8 +53,12 @@ def tla(f: Formula) -> str:
     return memo[id(f)]
 
 
-def _conj(parts: list[str]) -> str:
-    return r" /\ ".join(f"({p})" for p in parts) if parts else "TRUE"
+def _conj(aut, parts: list[str]):
+    """Conjunction built in BDD space (one long expression overflows omega's parser)."""
+    u = aut.true
+    for p in parts:
+        u &= aut.add_expr(p)
+    return u
 
 
 def to_omega(spec: Spec, robotics_init: bool = False):
@@ -77,15 +81,15 @@ def to_omega(spec: Spec, robotics_init: bool = False):
     env_trans = [tla(c.formula) for c in spec.env_trans] + ranges(spec.env_vars, True)
     sys_trans = [tla(c.formula) for c in spec.sys_trans] + ranges(spec.sys_vars, True)
     if robotics_init:
-        aut.init["env"] = _conj(env_init + sys_init)
-        aut.init["sys"] = "TRUE"
+        aut.init["env"] = _conj(aut, env_init + sys_init)
+        aut.init["sys"] = aut.true
         aut.qinit = r"\A \A"
     else:
-        aut.init["env"] = _conj(env_init)
-        aut.init["sys"] = _conj(sys_init)
+        aut.init["env"] = _conj(aut, env_init)
+        aut.init["sys"] = _conj(aut, sys_init)
         aut.qinit = r"\A \E"
-    aut.action["env"] = _conj(env_trans)
-    aut.action["sys"] = _conj(sys_trans)
+    aut.action["env"] = _conj(aut, env_trans)
+    aut.action["sys"] = _conj(aut, sys_trans)
     env_live = [tla(c.formula) for c in spec.env_liveness] or ["TRUE"]
     sys_live = [tla(c.formula) for c in spec.sys_liveness] or ["TRUE"]
     aut.win["<>[]"] = aut.bdds_from(*[f"~ ({e})" for e in env_live])
