@@ -22,7 +22,7 @@ linguistic features.
 from __future__ import annotations
 
 import itertools
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from typing import Iterable, Sequence
 
@@ -55,6 +55,12 @@ class Source:
     ptype: str
     dep: str
     span: tuple[int, int]
+    #: Phrase types from the source up to (not including) the phrase being grounded: "NP<SBAR".
+    path: str = ""
+    #: The source phrase is a pronoun ("it", "them", "that"), so its own grounding is a guess.
+    pronoun: bool = False
+    #: Another reading of the source phrase (a same-coloured cube, a set with a relation), not its grounding.
+    alt: bool = False
 
 
 @dataclass
@@ -519,6 +525,7 @@ class Generator:
             objs = [Source(self.last_object, "ctx", 9, "CTX", "ctx", (-1, -1))]
         objs += self.reattached(objs)
         regs = self.of_group(REGION)[:4]
+        regs += self.alternative_regions(regs)
         if not any(r.symbol.kind == "on" and r.symbol["ref"].kind == "table" for r in regs):
             regs.append(Source(region_sym("on", TABLE), "implicit", 9, "IMPLICIT", "implicit", (-1, -1)))
         arms = [s for s in self.of_group(ARM)][:2]
@@ -562,34 +569,72 @@ class Generator:
                 continue
             if o.symbol.group == SET and o.symbol.kind == "all" and o.symbol.get("rel") is None:
                 for r in rels:
-                    out.append(Source(o.symbol.replace(rel=r.symbol), o.phrase, o.depth, o.ptype, "alt", o.span))
+                    out.append(replace(o, symbol=o.symbol.replace(rel=r.symbol), alt=True))
             elif o.symbol.kind == "object" and relations:
                 me = self.world.get(o.symbol.id)
                 for c in self.world.present_cubes:
                     if c.id != me.id and c.color == me.color:
-                        out.append(Source(Symbol.obj(c.id), o.phrase, o.depth, o.ptype, "alt", o.span))
+                        out.append(replace(o, symbol=Symbol.obj(c.id), alt=True))
+        return out
+
+    def agreement(self, role: str, cube: str, span: tuple[int, int], before: tuple[int, int] | None) -> list[str]:
+        """Whether ``cube`` satisfies the relations said after its phrase (and before ``before``, the next
+        argument's phrase): "the red block [in front] on the red block [at the back]"."""
+        me = self.world.get(cube)
+        same_c = [c.id for c in self.world.present_cubes if c.color == me.color]
+        out = []
+        for x in self.desc:
+            if x.depth > 2 or x.symbol.group not in (RELATION, REGION) or x.span[0] < span[1] - 1:
+                continue
+            if before is not None and x.span[0] >= before[0]:
+                continue
+            if x.symbol.group == REGION and x.span == span:
+                continue
+            ok = satisfies(self.world, cube, x.symbol, same_c)
+            tag = "" if x.symbol.group == RELATION else "_region"
+            out.append(f"act:{role}_{'sat' if ok else 'uns'}{tag}:{x.symbol.kind}")
+        return out
+
+    def alternative_regions(self, regs: Sequence[Source]) -> list[Source]:
+        """Regions on other cubes of the same colour as a region's cube, for relations said after it."""
+        if not any(x.symbol.group == RELATION for x in self.desc):
+            return []
+        out = []
+        for r in regs:
+            ref = r.symbol.get("ref")
+            if r.symbol.kind != "on" or not isinstance(ref, Symbol) or ref.kind != "object":
+                continue
+            me = self.world.get(ref.id)
+            for c in self.world.present_cubes:
+                if c.id != me.id and c.color == me.color:
+                    out.append(replace(r, symbol=region_sym("on", c.id), alt=True))
         return out
 
     def action_features(self, kind, o: Source, r: Source | None, a: Source | None, objs, regs, arms) -> list[str]:
-        f = [f"act:o_{o.symbol.group}", f"act:o_d{min(o.depth, 3)}", f"act:o_{o.ptype}",
-             f"act:{kind}:o_{o.symbol.group}"]
-        if o.dep != "alt":
-            f.append(f"act:o_dep_{o.dep}")
+        f = [f"act:o_{o.symbol.group}", f"act:o_d{min(o.depth, 2)}", f"act:o_{o.ptype}",
+             f"act:{kind}:o_{o.symbol.group}", f"act:o_dep_{o.dep}"]
+        if o.path:
+            f.append(f"act:o_path={o.path}")
+        if o.pronoun:
+            f.append("act:o_pronoun")
+        if any(x.pronoun and x.depth == 1 and x.symbol.group in (OBJECT, SET) for x in self.desc) and not o.pronoun:
+            f.append("act:antecedent_for_pronoun")  # the object comes from elsewhere while "it" stands here
         if o.phrase == "own" and o.symbol.kind == "object":
             f += [f"own:{x}" for x in self.wf.object_feats[o.symbol.id] if x.startswith(("oc=", "ot="))]
             f += [f"own:{x}" for prop in (f"oc={self.world.get(o.symbol.id).color}",)
                   for x in self.plex.features(prop)]
         elif o.phrase == "own":
             f += [f"own:{x}" for prop in lexical_properties(o.symbol) for x in self.plex.features(prop)]
-        if o.dep == "alt":
+        if o.alt:
             f.append("act:o_alt")
         if o.symbol.kind == "object" and o.symbol.id in self.world and self.world.get(o.symbol.id).is_cube:
-            me = self.world.get(o.symbol.id)
-            same_c = [c.id for c in self.world.present_cubes if c.color == me.color]
-            for x in self.desc:  # agreement with relations said next to the verb
-                if x.depth <= 2 and x.symbol.group == RELATION and x.span[0] > o.span[1] - 1:
-                    ok = satisfies(self.world, me.id, x.symbol, same_c)
-                    f.append(f"act:o_{'sat' if ok else 'uns'}:{x.symbol.kind}")
+            f += self.agreement("o", o.symbol.id, o.span, r.span if r is not None and r.phrase != "implicit" else None)
+        if r is not None and r.phrase != "implicit":
+            ref = r.symbol.get("ref")
+            if isinstance(ref, Symbol) and ref.kind == "object" and self.world.get(ref.id).is_cube:
+                f += self.agreement("r", ref.id, r.span, None)
+            if r.alt:
+                f.append("act:r_alt")
         if any(x.symbol.group == RELATION and isinstance(x.symbol.get("ref"), Symbol) and x.symbol["ref"] == o.symbol
                for x in self.desc):
             f.append("act:o_is_relref")
@@ -598,7 +643,7 @@ class Generator:
                   x in ("sp:on_table", "sp:in_bin", "sp:on_cube", "sp:held", "sp:has_above", "sp:arriving")]
         if r is not None:
             ref = r.symbol.get("ref")
-            f += [f"act:r_{r.symbol.kind}", f"act:r_d{min(r.depth, 3)}", f"act:{kind}:r_{r.symbol.kind}"]
+            f += [f"act:r_{r.symbol.kind}", f"act:r_d{min(r.depth, 2)}", f"act:{kind}:r_{r.symbol.kind}"]
             if r.phrase == "implicit":
                 f.append("act:r_implicit_table")
                 r = None
@@ -653,7 +698,7 @@ class Generator:
         by_kind: dict[str, list[Candidate]] = {}
         for c in ranked:
             by_kind.setdefault(c.symbol.kind, []).append(c)
-        own = [c for cs in by_kind.values() for c in cs[:2]][:2 * TOP_ACTIONS]
+        own = [c for cs in by_kind.values() for c in cs[:3]][:2 * TOP_ACTIONS]
         own += [c for c in made if c.symbol in self.keep and c not in own]
         inner = [(c.symbol, "own") for c in own] + [(s.symbol, "lift") for s in lifted if s.symbol.group == ACTION]
         for sym, how in inner:

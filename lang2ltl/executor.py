@@ -84,8 +84,13 @@ class _Positions:
             self.pos[cube] = self.world.get(support).position
 
 
-def run_symbolic(compiled: CompiledTask, controller: Controller, max_steps: int | None = None) -> SymbolicRun:
-    """Drive ``controller`` with the symbolic environment until the goals settle."""
+def run_symbolic(compiled: CompiledTask, controller: Controller, max_steps: int | None = None,
+                 arrivals: int | None = None) -> SymbolicRun:
+    """Drive ``controller`` with the symbolic environment until the goals settle.
+
+    ``arrivals`` caps how many of the declared arriving cubes arrive (in their
+    order); ``lang2ltl run`` predicts with the number that arrived in the episode.
+    """
     model, world, spec = compiled.model, compiled.task.world, compiled.spec
     n_cubes = max(1, len(world.cubes))
     bound = max_steps if max_steps is not None else STEPS_PER_CUBE * n_cubes
@@ -129,7 +134,8 @@ def run_symbolic(compiled: CompiledTask, controller: Controller, max_steps: int 
                 nxt[am.lost_var] = False
         if model.arrived_var:
             arrived = int(val[model.arrived_var])
-            nxt[model.arrived_var] = arrived + 1 if idle and arrived < len(model.arrivals) else arrived
+            limit = len(model.arrivals) if arrivals is None else min(arrivals, len(model.arrivals))
+            nxt[model.arrived_var] = arrived + 1 if idle and arrived < limit else arrived
         prev = val
         outputs = controller.step(dict(nxt))
         val = {**nxt, **outputs}

@@ -254,14 +254,16 @@ def _child_combos(lists: list[list[Hyp]], k: int) -> list[tuple[float, tuple[Hyp
 
 
 def _sources(sent: Sentence, views: dict[str, PhraseView], p, merged: dict[str, frozenset[Symbol]]) -> list[Source]:
+    """Every grounding below ``p``, with its depth, phrase type, path and whether it is a pronoun."""
     out = []
-    stack = [(c, 1) for c in sent.children(p)]
+    stack = [(c, 1, c.type) for c in sent.children(p)]
     while stack:
-        c, d = stack.pop(0)
+        c, d, path = stack.pop(0)
         v = views[c.id]
+        pron = c.type == "NP" and sent.tokens[c.head].pos == "PRON" and not sent.children(c)
         for s in sorted(merged.get(c.id, ()), key=str):
-            out.append(Source(s, c.id, d, c.type, v.head_dep, c.span))
-        stack.extend((g, d + 1) for g in sent.children(c))
+            out.append(Source(s, c.id, d, c.type, v.head_dep, c.span, path, pron))
+        stack.extend((g, d + 1, f"{g.type}<{path}" if d < 3 else path) for g in sent.children(c))
     return out
 
 

@@ -203,9 +203,10 @@ def objective(theta: np.ndarray, data: Dataset, l2: float) -> tuple[float, np.nd
     return value, grad
 
 
-#: Symbol features that describe the world rather than the words: they may only be weighed against
-#: words (a spatial fact means something when the phrase says "left" or "front"), never alone.
-WORLD_ONLY = ("sp:",)
+#: Symbol features that describe the particular world (spatial facts, which colour, which arm): they may
+#: only be weighed against words ("left" and leftmost, "red" and red), never alone or against syntax,
+#: or the model learns that this corpus's worlds favour red cubes or front positions.
+WORLD_ONLY = ("sp:", "oc=", "arm=")
 #: Linguistic features that carry no words.
 STRUCTURAL = ("bias", "t=", "dep=", "hp=", "ct=", "root", "sent0", "num=", "first_in_sentence", "p=")
 

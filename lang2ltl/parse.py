@@ -278,8 +278,10 @@ def _owns(tok, child) -> bool:
     if dep == "dep" and (child.pos_ in _VERBAL_POS or any(not g.is_punct for g in child.children)):
         return False  # an unlabelled clause ("grab it then put it ...") keeps its structure
     if dep in _WORD_DEPS:
-        # An adjective that itself has dependents ("the cube closest to the bin") is a phrase.
-        if dep == "amod" and any(not g.is_punct for g in child.children if g.dep_ in ("prep", "npadvmod")):
+        # A word with dependents of its own heads a phrase, whatever spaCy labelled it: "the cube
+        # closest to the bin" (amod with a prep), "see [a blue one] stick it" (nummod with det, amod).
+        if dep not in ("compound", "poss", "case", "cc", "punct", "aux", "auxpass", "mark") and \
+                any(not g.is_punct for g in child.children):
             return False
         return True
     return False

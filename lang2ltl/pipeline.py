@@ -107,21 +107,37 @@ def evaluate(world: World, roots: Sequence[frozenset[Symbol]], texts: Sequence[s
     and :class:`~lang2ltl.task.HandoverNeeded`; an unrealizable spec is reported
     in the outcome (``realizable=False`` with the conflicting sentences).
     """
-    timings: dict[str, float] = {}
     t = time.perf_counter()
     instructions = instructions_of(roots, texts)
     task = build_task(world, instructions, phrases, dict(enumerate(texts)))
+    compile_ms = (time.perf_counter() - t) * 1000
+    out = solve_task(task, max_losses=max_losses, check=check, execute=execute, instructions=instructions)
+    out.timings["compile_ms"] = out.timings.get("compile_ms", 0.0) + compile_ms
+    if out.realizable is False and find_core:
+        t = time.perf_counter()
+        out.core = sentence_core(world, roots, texts, phrases, max_losses)
+        _timed(out.timings, "core_ms", t)
+        out.core_text = describe_core(out.core, texts)
+    return out
+
+
+def solve_task(task: Task, *, max_losses: int = DEFAULT_MAX_LOSSES, check: bool = True, execute: bool = True,
+               instructions: Sequence[Instruction] = ()) -> Outcome:
+    """Compile, synthesize, check and symbolically run an already resolved task.
+
+    ``lang2ltl run`` uses this for specs rebuilt from the current scene
+    (:mod:`lang2ltl.replan`). An unrealizable spec is reported in the outcome
+    (``realizable=False``), without a sentence core.
+    """
+    timings: dict[str, float] = {}
+    t = time.perf_counter()
     compiled = compile_task(task, max_losses)
     t = _timed(timings, "compile_ms", t)
-    out = Outcome(world, instructions, task, compiled, timings=timings)
+    out = Outcome(task.world, tuple(instructions), task, compiled, timings=timings)
     result = synthesize(compiled.spec, explicit_limit=EXPLICIT_LIMIT, want_core=False)
     t = _timed(timings, "synth_ms", t)
     out.realizable = bool(result.realizable)
     if not result.realizable:
-        if find_core:
-            out.core = sentence_core(world, roots, texts, phrases, max_losses)
-            t = _timed(timings, "core_ms", t)
-            out.core_text = describe_core(out.core, texts)
         return out
     out.controller = result.controller
     if check:

@@ -20,6 +20,24 @@ def describe_symbol(sym, world) -> str:
     return str(sym)
 
 
+def sentence_in_words(sg, world) -> dict[str, Any]:
+    """One sentence's groundings in words: ``{"sentence", "root", "phrases": ['"it" -> r2 (the red cube)'], ...}``."""
+    phrases = []
+    for p in sg.phrases[1:]:  # phrases[0] is the root, shown as the sentence's instructions
+        if not p.symbols:
+            continue
+        phrases.append(f'"{p.text}" -> ' + ", ".join(describe_symbol(x, world) for x in sorted(p.symbols, key=str)))
+    return {"sentence": sg.text, "root": sorted(str(x) for x in sg.root), "phrases": phrases,
+            "probability": sg.probability}
+
+
+def spec_size(spec) -> dict[str, int]:
+    """Inputs, outputs and conjuncts of a spec."""
+    return {"inputs": len(spec.env_vars), "outputs": len(spec.sys_vars),
+            "conjuncts": sum(len(getattr(spec, s)) for s in ("env_init", "sys_init", "env_trans", "sys_trans",
+                                                             "env_liveness", "sys_liveness"))}
+
+
 def print_outcome(outcome: Outcome, texts: Sequence[str], out=None) -> None:
     import sys
     out = out or sys.stdout

@@ -41,7 +41,9 @@ logger = logging.getLogger(__name__)
 
 ALIGN_MIN = 0.5
 #: L2 regularization weight of the log-likelihood objective.
-L2 = 0.1
+L2 = 1.0
+#: A linguistic feature must occur in this many phrases to get weights (a word seen once generalizes nowhere).
+MIN_LING_COUNT = 2
 #: Negatives kept per phrase (all positives are always kept); the rest are subsampled with weight 1/rate.
 NEGATIVE_RATE = 1.0
 ANCHOR_MIN_COUNT = 2
@@ -298,7 +300,7 @@ def train(entries: Sequence, l2: float = L2, max_iter: int = 300, negative_rate:
         built.ling = [[f for f in fl if not f.startswith(drop)] for fl in built.ling]
         built.cands = [[[f for f in c if not f.startswith(drop)] for c in cs] for cs in built.cands]
     t_feats = time.perf_counter()
-    ling_index = _index(built.ling)
+    ling_index = _index(built.ling, MIN_LING_COUNT)
     sym_index = _index(f for cs in built.cands for f in cs)
     sym_index.pop("bias", None)
     sym_index = {f: i for i, f in enumerate(sorted(sym_index))}
@@ -323,7 +325,7 @@ def train(entries: Sequence, l2: float = L2, max_iter: int = 300, negative_rate:
         ling_all = built.ling + b2.ling
         cands_all = built.cands + b2.cands
         labels_all = built.labels + b2.labels
-        ling2 = _index(ling_all)
+        ling2 = _index(ling_all, MIN_LING_COUNT)
         sym2 = _index(f for cs in cands_all for f in cs)
         sym2.pop("bias", None)
         sym2 = {f: i for i, f in enumerate(sorted(sym2))}

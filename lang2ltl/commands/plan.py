@@ -29,17 +29,8 @@ def read_text(arg: str) -> str:
 
 def grounding_lines(plan, world) -> list[dict]:
     """Per sentence, the groundings in words: ``"it" -> b2 (the blue cube)``."""
-    from lang2ltl.report import describe_symbol
-    out = []
-    for s in plan.groundings.sentences:
-        phrases = []
-        for p in s.phrases[1:]:  # phrases[0] is the root, shown as the sentence's instructions
-            if not p.symbols:
-                continue
-            phrases.append(f'"{p.text}" -> ' + ", ".join(describe_symbol(x, world) for x in sorted(p.symbols, key=str)))
-        out.append({"sentence": s.text, "root": sorted(str(x) for x in s.root), "phrases": phrases,
-                    "probability": s.probability})
-    return out
+    from lang2ltl.report import sentence_in_words
+    return [sentence_in_words(s, world) for s in plan.groundings.sentences]
 
 
 def run(args) -> int:
