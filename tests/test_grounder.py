@@ -1,0 +1,247 @@
+"""The grounder: features, candidates, the objective's gradient, exact search, trained behaviour, plan."""
+import itertools
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from lang2ltl import candidates as cand_mod
+from lang2ltl import infer
+from lang2ltl.candidates import Candidate, Generator, PhraseLexicon, Source, WorldFeatures
+from lang2ltl.default_model import default_grounder, load_model
+from lang2ltl.discourse import Context
+from lang2ltl.features import phrase_views
+from lang2ltl.infer import Grounder, kbest_assignments
+from lang2ltl.model import Dataset, Model, log_sigmoid, objective
+from lang2ltl.parse import Parser
+from lang2ltl.symbols import Symbol, parse_symbol
+from lang2ltl.world import parse_world
+
+WORLD = parse_world({"objects": [
+    {"id": "r1", "type": "cube", "color": "red", "position": [-0.05, 0.20, 0.02]},
+    {"id": "r2", "type": "cube", "color": "red", "position": [-0.15, -0.22, 0.02]},
+    {"id": "b1", "type": "cube", "color": "blue", "position": [-0.05, -0.20, 0.02]},
+    {"id": "left_bin", "type": "bin", "position": [-0.10, 0.45, 0.0]},
+    {"id": "right_bin", "type": "bin", "position": [-0.10, -0.45, 0.0]},
+]})
+
+
+@pytest.fixture(scope="module")
+def parser():
+    return Parser()
+
+
+def test_linguistic_features_carry_words_structure_and_child_words(parser):
+    sent = parser.parse("Then put the red one in the left bin.").sentences[0]
+    views = phrase_views(sent, None, True)
+    root = views[sent.root.id]
+    assert {"bias", "t=VP", "root", "sent0", "w=put", "l=put", "ct=ADVP", "cw=then", "ct=PP"} <= set(root.ling)
+    pp = next(v for v in views.values() if v.type == "PP")
+    assert {"w=in", "cw=left", "cw=bin"} <= set(pp.ling)
+    np_ = next(v for v in views.values() if v.type == "NP" and "w=red" in v.ling)
+    assert "w=one" in np_.ling and np_.content_words[:2] == ("red", "one") or "red" in np_.content_words
+
+
+def _gen(ptype, desc, ctx=Context(), is_root=False, words=()):
+    plex = PhraseLexicon(words, {}, None, {})
+    return Generator(WorldFeatures(WORLD), ctx, plex, ptype, (0, 40), desc, None, is_root).generate()
+
+
+def _src(sym, ptype="NP", span=(5, 10), depth=1, dep="dobj"):
+    return Source(parse_symbol(sym, WORLD), "x", depth, ptype, dep, span)
+
+
+def test_candidates_compose_from_descendants():
+    pp = {str(c.symbol) for c in _gen("PP", [_src("left_bin", "NP", (20, 32))])}
+    assert "in(left_bin)" in pp and "on(table)" in pp and "next_to(left_bin)" in pp
+    vp = _gen("VP", [_src("r1"), _src("in(left_bin)", "PP", (20, 32)), _src("arm(left)", "PP", (33, 40))],
+              is_root=True)
+    by = {str(c.symbol): c for c in vp}
+    assert "place(object=r1, region=in(left_bin))" in by
+    assert "place(object=r1, region=in(left_bin), arm=left)" in by
+    assert "never(place(object=r1, region=in(left_bin)))" in by
+    assert "act:o_before_r" in by["place(object=r1, region=in(left_bin))"].feats
+    assert "act:arm_unused" in by["place(object=r1, region=in(left_bin))"].feats
+    np_ = {str(c.symbol) for c in _gen("NP", [])}
+    assert {"r1", "b1", "left_bin", "all(colour=red)", "missing(colour=purple, type=cube)"} <= np_
+
+
+def test_candidate_features_use_spatial_facts_and_context():
+    ctx = infer.advance(Context(), 0, [parse_symbol("pick(object=b1)", WORLD)], "pick up the blue one")
+    np_ = {str(c.symbol): c for c in _gen("NP", [_src("left", "PP", (12, 20))], ctx=ctx)}
+    assert "c:obj1" in np_["b1"].feats and "c:held1" in np_["b1"].feats and "c:obj1" not in np_["r1"].feats
+    assert "a:sat:left" in np_["r1"].feats and "a:uns:left" in np_["r2"].feats
+    assert "sp:side_left" in np_["r1"].feats
+
+
+def _tiny_dataset(rng):
+    n_ph, n_l, n_q = 6, 5, 4
+    L = sp.csr_matrix((rng.random((n_ph, n_l)) < 0.5).astype(float))
+    rows = rng.integers(0, n_ph, 20)
+    Q = sp.csr_matrix((rng.random((20, n_q)) < 0.5).astype(float))
+    y = (rng.random(20) < 0.4).astype(float)
+    return Dataset(L, Q, rows, y, rng.random(20) + 0.5)
+
+
+def test_gradient_matches_finite_differences():
+    rng = np.random.default_rng(0)
+    data = _tiny_dataset(rng)
+    theta = rng.normal(0, 0.5, data.shape[0] * data.shape[1])
+    _, grad = objective(theta, data, 0.3)
+    eps = 1e-6
+    for k in range(len(theta)):
+        e = np.zeros_like(theta)
+        e[k] = eps
+        num = (objective(theta + e, data, 0.3)[0] - objective(theta - e, data, 0.3)[0]) / (2 * eps)
+        assert math.isclose(num, grad[k], rel_tol=1e-4, abs_tol=1e-6)
+
+
+def test_kbest_assignments_are_exact_with_and_without_a_count_factor():
+    rng = np.random.default_rng(1)
+    for trial in range(100):
+        z = rng.normal(0, 2, rng.integers(0, 7))
+        lc = np.log(rng.dirichlet(np.ones(4))) if trial % 2 else None
+        got = kbest_assignments(z, 8, lc)
+        brute = []
+        for bits in itertools.product([0, 1], repeat=len(z)):
+            s = frozenset(i for i, b in enumerate(bits) if b)
+            score = sum(log_sigmoid(z[i]) if i in s else log_sigmoid(-z[i]) for i in range(len(z)))
+            brute.append(score + (lc[min(len(s), 3)] if lc is not None else 0.0))
+        assert np.allclose([g[0] for g in got], sorted(brute, reverse=True)[:8])
+
+
+def test_beam_search_equals_brute_force_on_a_small_tree(monkeypatch, parser):
+    """Narrow test of the search: a stub generator gives each phrase three candidates whose logits
+    depend on the children's groundings; the real inference code must find the brute-force optimum."""
+    sent = parser.parse("put it in the bin").sentences[0]
+    rng = np.random.default_rng(3)
+    table = {}
+
+    class Stub:
+        def __init__(self, wf, ctx, plex, ptype, span, desc, adm=None, is_root=False, rank=None, keep=()):
+            self.key = (ptype, span, tuple(sorted(str(d.symbol) for d in desc if d.depth == 1)))
+
+        def generate(self):
+            out = []
+            for j in range(3):
+                c = Candidate(Symbol.obj(f"c{j}"))
+                c.feats = {f"f{hash((self.key, j)) % 50}"}
+                out.append(c)
+            return out
+
+    monkeypatch.setattr(infer, "Generator", Stub)
+    feats = [f"f{i}" for i in range(50)]
+    model = Model({"bias": 0}, {f: i for i, f in enumerate(feats)}, rng.normal(0, 2, (1, 50)))
+    g = Grounder(model, beam=200, mode="mdcg", lexicon=False)
+    g.lexicon = None
+    result = g.ground_sentence(sent, WORLD, Context())
+
+    # brute force: every phrase's every subset, children before parents
+    order = sent.bottom_up()
+
+    def best(i, assigned):
+        if i == len(order):
+            return 0.0
+        p = order[i]
+        desc = infer._sources(sent, {v: w for v, w in phrase_views(sent, None, False).items()}, p, assigned)
+        cands = Stub(None, None, None, p.type, p.span, desc).generate()
+        z = model.logits(model.phrase_row(np.array([0])), [sorted(c.feats) for c in cands])
+        top = -1e9
+        for bits in itertools.product([0, 1], repeat=len(cands)):
+            chosen = frozenset(c.symbol for c, b in zip(cands, bits) if b)
+            lp = sum(log_sigmoid(zz) if b else log_sigmoid(-zz) for zz, b in zip(z, bits))
+            top = max(top, lp + best(i + 1, {**assigned, p.id: chosen}))
+        return top
+
+    assert math.isclose(result.logp, best(0, {}), rel_tol=1e-9)
+
+
+@pytest.fixture(scope="module")
+def grounder():
+    return default_grounder()
+
+
+def _roots(grounder, parser, world, text):
+    parse = parser.parse(text)
+    _, results = grounder.ground(parse, world)
+    return [sorted(map(str, r.root)) for r in results]
+
+
+def test_trained_model_resolves_it_from_the_previous_sentence(grounder, parser):
+    roots = _roots(grounder, parser, WORLD, "Pick up the blue cube. Put it in the right bin.")
+    assert roots[1] == ["place(object=b1, region=in(right_bin))"]
+
+
+def test_trained_model_cancels_with_never_mind(grounder, parser):
+    roots = _roots(grounder, parser, WORLD, "Put the blue cube in the right bin. Never mind.")
+    assert roots[1] == ["cancel"]
+
+
+def test_trained_model_grounds_a_correction(grounder, parser):
+    roots = _roots(grounder, parser, WORLD, "Put the red cube on the left in the left bin. No wait, on the blue cube.")
+    assert roots[1] == ["correct(region=on(b1))"]
+
+
+PLAN_CASES = [
+    ("Pick up the blue cube. Drop it in the right bin.", {"b1": "right_bin"}),
+    ("Put the red cube on the left in the left bin. Then put the blue one in the right bin.",
+     {"r1": "left_bin", "b1": "right_bin"}),
+    ("Stack the blue cube on the red one on the right.", {"b1": "r2"}),
+]
+
+
+@pytest.mark.parametrize("text, moved", PLAN_CASES)
+def test_plan_on_fixed_monologues_reaches_the_expected_final_state(tmp_path, text, moved):
+    world = tmp_path / "w.json"
+    world.write_text(json.dumps(WORLD.to_json()))
+    res = subprocess.run([sys.executable, "-m", "lang2ltl", "plan", str(world), text, "--json"],
+                         capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout)
+    expected = {c.id: c.support for c in WORLD.present_cubes} | moved
+    assert out["final_state"] == expected
+    assert {"sentences", "groundings", "spec", "realizable", "core", "actions", "timings"} <= set(out)
+    assert {"parse_ms", "ground_ms", "synth_ms"} <= set(out["timings"])
+
+
+@pytest.mark.parametrize("text, fragment", [
+    ("", "empty"),
+    ("hello robot, nice weather today", "nothing in the text"),
+    ("put the purple cube in the left bin", "no purple cube"),
+])
+def test_plan_bad_input(tmp_path, text, fragment):
+    world = tmp_path / "w.json"
+    world.write_text(json.dumps(WORLD.to_json()))
+    res = subprocess.run([sys.executable, "-m", "lang2ltl", "plan", str(world), text], capture_output=True, text=True)
+    assert res.returncode == 2 and fragment in res.stderr and "Traceback" not in res.stderr
+
+
+def test_shipped_model_clears_the_regression_floor(grounder):
+    """Accuracy floor on the test split, well below the targets; a broken model fails it."""
+    from corpora.splits import load_splits
+    from lang2ltl.evaluate import evaluate_entries
+    from corpora.format import load_corpus
+    test = [e for e in load_corpus() if e.id in set(load_splits()["test"])]
+    rep = evaluate_entries(grounder, test, outcomes=False, spacy_segmentation=False)
+    assert rep.sentence_accuracy >= 0.45
+    zero = Grounder(load_model().zeroed(), beam=grounder.beam, mode=grounder.mode)
+    rep0 = evaluate_entries(zero, test[:15], outcomes=False, spacy_segmentation=False)
+    assert rep0.sentence_accuracy < rep.sentence_accuracy - 0.2
+
+
+def test_train_fits_a_small_corpus_and_the_model_file_round_trips(tmp_path):
+    from corpora.format import load_corpus
+    from lang2ltl.train import train
+    entries = [e for e in load_corpus() if e.world_id in ("sort-01", "sort-02")][:8]
+    model = train(entries, max_iter=150, rounds=1)
+    path = tmp_path / "m.json"
+    model.save(path)
+    back = Model.load(path)
+    assert back.ling == model.ling and np.allclose(back.W, model.W, atol=1e-4)
+    from lang2ltl.evaluate import evaluate_entries
+    rep = evaluate_entries(Grounder(back, beam=3), entries, outcomes=False, spacy_segmentation=False)
+    assert rep.sentence_accuracy >= 0.7
