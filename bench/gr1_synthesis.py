@@ -196,8 +196,31 @@ def robot_spec(n_cubes: int, arriving: int = 2) -> str:
     return "\n".join(lines) + "\n"
 
 
-def run_robot(n: int, reps: int, reorder: bool) -> dict:
-    text = robot_spec(n, arriving=min(2, max(0, n - 2)))
+def compiled_robot_spec(world: str = "sort-29") -> str | None:
+    """The project compiler's spec for sorting every cube of a corpus world into the bin on
+    its side (one `place` grounding per cube), via ``lang2ltl compile``; None if that fails."""
+    import subprocess
+    import tempfile
+    wpath = ROOT / "corpora" / "worlds" / f"{world}.json"
+    if not wpath.exists():
+        return None
+    objects = json.loads(wpath.read_text())["objects"]
+    sentences = [{"text": f"put {o['id']} in the {'left' if o['position'][1] > 0 else 'right'} bin",
+                  "root": [f"place(object={o['id']},region=in({'left' if o['position'][1] > 0 else 'right'}_bin))"]}
+                 for o in objects if o["type"] == "cube"]
+    with tempfile.TemporaryDirectory() as tmp:
+        g = Path(tmp) / "groundings.json"
+        g.write_text(json.dumps({"sentences": sentences}))
+        proc = subprocess.run([sys.executable, "-m", "lang2ltl", "compile", str(wpath), str(g), "--out", tmp],
+                              capture_output=True, text=True, cwd=ROOT)
+        spec = Path(tmp) / "spec.structuredslugs"
+        if proc.returncode != 0 or not spec.exists():
+            return None
+        return spec.read_text()
+
+
+def run_robot(n: int, reps: int, reorder: bool, text: str | None = None) -> dict:
+    text = text or robot_spec(n, arriving=min(2, max(0, n - 2)))
     rows = []
     for _ in range(reps):
         w0 = time.perf_counter()
@@ -374,10 +397,11 @@ def render(results: dict) -> str:
         out += ["", "## Robot-like specs (sorting n cubes with two arms)", "",
                 "Median of the runs. Total = parse + synthesize (realizability + explicit controller); "
                 "the independent check is extra.", "",
-                "| cubes | variables | reordering | parse ms | realizability ms | explicit controller ms | "
-                "total ms | check ms | states |", "|---:|---:|---|---:|---:|---:|---:|---:|---:|"]
+                "| spec | cubes | variables | reordering | parse ms | realizability ms | explicit controller ms | "
+                "total ms | check ms | states |", "|---|---:|---:|---|---:|---:|---:|---:|---:|---:|"]
         for row in results["robot"]:
-            out.append(f"| {row['cubes']} | {row['variables']} | {'adaptive' if row['reorder'] else 'off'} | "
+            out.append(f"| {row['kind']} | {row['cubes']} | {row['variables']} | "
+                       f"{'default' if row['reorder'] else 'off'} | "
                        f"{fmt(row['parse_ms'], 1)} | {fmt(row['realizability_ms'], 1)} | "
                        f"{fmt(row['strategy_ms'], 1)} | {fmt(row['total_ms'], 1)} | {fmt(row['check_ms'], 1)} | "
                        f"{row['states']} |")
@@ -431,18 +455,30 @@ def main(argv: list[str] | None = None) -> int:
               f"{fmt(ours['strategy_ms']):>9} ms | omega {fmt(om.get('realizability_ms')):>9} ms  "
               f"{fmt(om.get('strategy_ms')):>9} ms", flush=True)
 
-    for n in ([2, 4] if args.quick else [4, 6, 8]):
+    robots: list[tuple[str, int, str | None]] = []
+    compiled = compiled_robot_spec()
+    if compiled is not None:
+        robots.append(("compiler (sort-29)", 8, compiled))
+    else:
+        results["notes"].append("the project compiler's spec could not be generated (lang2ltl compile failed)")
+    robots += [("synthetic", n, None) for n in ([2, 4] if args.quick else [4, 6, 8])]
+    for kind, n, text in robots:
         for reorder in (True, False):
-            row = run_robot(n, reps=3 if args.quick else 5, reorder=reorder)
-            row.update(cubes=n, reorder=reorder)
+            row = run_robot(n, reps=3 if args.quick else 7, reorder=reorder, text=text)
+            row.update(kind=kind, cubes=n, reorder=reorder)
             results["robot"].append(row)
-            print(f"robot {n} cubes reorder={reorder}: total {row['total_ms']:.1f} ms "
+            print(f"robot {kind} {n} cubes reorder={reorder}: total {row['total_ms']:.1f} ms "
                   f"(realizability {row['realizability_ms']:.1f}, controller {row['strategy_ms']:.1f}), "
                   f"{row['states']} states", flush=True)
 
     if not (args.quick or args.no_ablation):
-        for name in ("genbuf_20", "jcss12_3", "robot_8"):
-            spec = ablation_spec(name)
+        for name in ("genbuf_20", "jcss12_3", "robot_8", "compiler_8"):
+            if name == "compiler_8":
+                if compiled is None:
+                    continue
+                spec = read_structuredslugs(compiled, name)
+            else:
+                spec = ablation_spec(name)
             rows = []
             for label, opts in ABLATION:
                 row = ablation_row(label, spec, args.timeout, **opts)

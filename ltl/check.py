@@ -278,6 +278,9 @@ def check_controller(spec: Spec, controller: Any, *, robotics_init: bool | None 
     ``robotics_init`` defaults to the controller's own semantics. Returns a
     :class:`CheckResult`; never raises on a wrong controller.
     """
+    if not hasattr(controller, "nodes"):
+        raise TypeError(f"check_controller needs an explicit controller, got {type(controller).__name__} "
+                        "(synthesize with a larger explicit_limit)")
     if robotics_init is None:
         robotics_init = getattr(controller, "semantics", "slugs") == "robotics"
     variables = list(spec.variables)

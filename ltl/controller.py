@@ -29,10 +29,10 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
 from .errors import ControllerFormatError, ControllerIncomplete, EnvironmentViolation
-from .formula import Bit, IntVar, Var, evaluate
+from .formula import Bit, evaluate
 from .spec import Spec, Variable
 
 logger = logging.getLogger(__name__)

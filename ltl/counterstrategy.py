@@ -203,7 +203,8 @@ def counterstrategy(game: Game) -> Counterstrategy:
         env = _EnvStrategy(game)
         y0 = _pick_pref(bdd, env.hardest_first(choices, primed=False), enc.pre_out, {}) or {}
         state = {**x0, **y0}
-    env = _EnvStrategy(game) if game.robotics_init else env
+    if game.robotics_init:
+        env = _EnvStrategy(game)
     steps: list[dict[str, Value]] = [values(state)]
     rank = env.rank(state)
     if rank is None:  # pragma: no cover - contradicts the fixpoint

@@ -77,16 +77,8 @@ def restrict(bdd: Any, values: Mapping[str, bool], u: BDDNode) -> BDDNode:
     return bdd.let(dict(values), u) if values else u
 
 
-def force_order(spec: Spec, iterations: int = 30) -> list[str]:
-    """A static variable order that keeps variables of the same constraints together.
-
-    The FORCE heuristic (Aloul, Markov, Sakallah, "FORCE: a fast and easy-to-implement
-    variable-ordering heuristic", GLSVLSI 2003): each conjunct (each top-level ``&``
-    argument) is a hyperedge over its variables; every variable moves to the mean centre
-    of its hyperedges, repeatedly, and the order with the smallest total edge span wins.
-    Starts from the declaration order, so it never does worse than that by this measure.
-    """
-    names = [v.name for v in spec.variables]
+def _edges(spec: Spec) -> list[list[str]]:
+    """Hyperedges for ordering: the variables of each conjunct (each top-level ``&`` argument)."""
     edges: list[list[str]] = []
     for section in ("env_init", "sys_init", "env_trans", "sys_trans", "env_liveness", "sys_liveness"):
         for c in spec.section(section):
@@ -95,39 +87,83 @@ def force_order(spec: Spec, iterations: int = 30) -> list[str]:
                 support = sorted({n.name for n in iter_nodes(part) if isinstance(n, (Var, Bit, IntVar))})
                 if len(support) > 1:
                     edges.append(support)
-    pos = {n: float(k) for k, n in enumerate(names)}
+    return edges
+
+
+def _span(edges: list[list[str]], pos: Mapping[str, float]) -> float:
+    return sum(max(pos[v] for v in e) - min(pos[v] for v in e) for e in edges)
+
+
+def force_order(spec: Spec, iterations: int = 30, edges: list[list[str]] | None = None) -> list[str]:
+    """A static variable order that keeps variables of the same constraints together.
+
+    The FORCE heuristic (Aloul, Markov, Sakallah, "FORCE: a fast and easy-to-implement
+    variable-ordering heuristic", GLSVLSI 2003): each conjunct (each top-level ``&``
+    argument) is a hyperedge over its variables; every variable moves to the mean centre
+    of its hyperedges, repeatedly, and the order with the smallest total edge span wins.
+    Starts from the declaration order (so it never does worse by this measure) and stops
+    when the order stops changing.
+    """
+    names = [v.name for v in spec.variables]
+    edges = _edges(spec) if edges is None else edges
     if not edges:
         return names
-
-    def span(p: Mapping[str, float]) -> float:
-        return sum(max(p[v] for v in e) - min(p[v] for v in e) for e in edges)
-
-    best, best_span = dict(pos), span(pos)
+    index = {n: k for k, n in enumerate(names)}
+    ids = [[index[v] for v in e] for e in edges]
+    pos = list(range(len(names)))
+    best, best_span = list(pos), sum(max(pos[v] for v in e) - min(pos[v] for v in e) for e in ids)
     for _ in range(iterations):
-        total = {n: 0.0 for n in names}
-        count = {n: 0 for n in names}
-        for e in edges:
+        total = [0.0] * len(names)
+        count = [0] * len(names)
+        for e in ids:
             centre = sum(pos[v] for v in e) / len(e)
             for v in e:
                 total[v] += centre
                 count[v] += 1
-        target = {n: (total[n] / count[n] if count[n] else pos[n]) for n in names}
-        order = sorted(names, key=lambda n: (target[n], pos[n]))
-        pos = {n: float(k) for k, n in enumerate(order)}
-        s = span(pos)
-        if s < best_span:
-            best, best_span = dict(pos), s
-    return sorted(names, key=best.__getitem__)
+        order = sorted(range(len(names)), key=lambda v: (total[v] / count[v] if count[v] else pos[v], pos[v]))
+        new = [0] * len(names)
+        for k, v in enumerate(order):
+            new[v] = k
+        if new == pos:
+            break
+        pos = new
+        span = sum(max(pos[v] for v in e) - min(pos[v] for v in e) for e in ids)
+        if span < best_span:
+            best, best_span = list(pos), span
+    return sorted(names, key=lambda n: best[index[n]])
+
+
+#: ``order="auto"`` uses the FORCE order when it cuts the total constraint span to at most
+#: this fraction of the declared order's. Measured ratios: 0.36 for the compiler's 8-cube
+#: sorting spec and 0.27-0.38 for most synthetic robot specs, where FORCE makes synthesis
+#: 2-4x faster; 0.41-0.44 for AMBA and 0.43-0.80 for GenBuf, whose declared order suits
+#: CUDD's sifting better. A heuristic with a thin margin (AMBA jcss12_3: 0.413).
+FORCE_GAIN = 0.40
+
+
+def choose_order(spec: Spec) -> tuple[str, list[str]]:
+    """``("force", order)`` if FORCE makes the constraints much more local, else ``("declared", ...)``."""
+    declared = [v.name for v in spec.variables]
+    edges = _edges(spec)
+    if not edges:
+        return "declared", declared
+    forced = force_order(spec, edges=edges)
+    span_declared = _span(edges, {n: float(k) for k, n in enumerate(declared)})
+    span_forced = _span(edges, {n: float(k) for k, n in enumerate(forced)})
+    if span_forced <= FORCE_GAIN * span_declared:
+        return "force", forced
+    return "declared", declared
 
 
 class Encoding:
     """The variables of ``spec`` as BDD bits, and a memoised formula-to-BDD translation.
 
-    ``order``: ``"force"`` (default) declares the variables in :func:`force_order`;
-    ``"declared"`` keeps the spec's order (inputs, then outputs), like slugs.
+    ``order``: ``"force"`` declares the variables in :func:`force_order`, ``"declared"``
+    keeps the spec's order (inputs, then outputs) like slugs, and ``"auto"`` (default)
+    picks one by :func:`choose_order`; ``self.order`` says which was used.
     """
 
-    def __init__(self, spec: Spec, bdd: Any | None = None, order: str = "force"):
+    def __init__(self, spec: Spec, bdd: Any | None = None, order: str = "auto"):
         self.spec = spec
         self.bdd = bdd if bdd is not None else new_manager()
         #: variable name -> its current-state bit names, least significant first
@@ -140,12 +176,16 @@ class Encoding:
                 names = [v.name] if v.is_bool else [f"{v.name}@{i}" for i in range(v.nbits)]
                 self.bits[v.name] = names
                 owner.extend(names)
-        if order == "force":
-            declared = [b for name in force_order(spec) for b in self.bits[name]]
+        if order == "auto":
+            order, names = choose_order(spec)
+        elif order == "force":
+            names = force_order(spec)
         elif order == "declared":
-            declared = self.pre_in + self.pre_out
+            names = [v.name for v in spec.variables]
         else:
             raise ValueError(f"unknown variable order {order!r}")
+        self.order = order
+        declared = [b for name in names for b in self.bits[name]]
         for name in declared:
             self.bdd.add_var(name)
             self.bdd.add_var(name + "'")

@@ -40,8 +40,6 @@ from __future__ import annotations
 import logging
 import time
 from dataclasses import dataclass, field
-from typing import Any
-
 from .encoding import BDDNode
 from .game import Game
 

@@ -24,7 +24,7 @@ they agree, so explicit and symbolic controllers behave identically.
 from __future__ import annotations
 
 import logging
-from typing import Any, Iterator, Mapping, Sequence
+from typing import Iterator, Mapping, Sequence
 
 from .encoding import BDDNode, and_exists, restrict
 from .fixpoint import Iterates
@@ -36,7 +36,7 @@ Bits = tuple[bool, ...]  # values of ``enc.pre`` (current bits) in order
 
 
 class Strategy:
-    """Per-goal strategy relations ``S_j(pre, post)`` and the initial states."""
+    """The strategies ``S_j`` (as prioritised fixpoint entries) and the initial states."""
 
     def __init__(self, game: Game, iterates: Iterates):
         self.game = game

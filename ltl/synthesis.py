@@ -33,9 +33,9 @@ from .strategy import Strategy
 logger = logging.getLogger(__name__)
 
 #: Default cap on the states of an explicit controller; beyond it the controller stays
-#: symbolic. Robot specs have hundreds of reachable states; the cap bounds the time
-#: spent enumerating (about 0.1-0.3 ms per state) before falling back.
-EXPLICIT_LIMIT = 20_000
+#: symbolic. Robot specs reach tens to hundreds of states; the cap bounds the time spent
+#: enumerating (about 0.2-1 ms per state) before falling back to a symbolic controller.
+EXPLICIT_LIMIT = 5_000
 
 
 @dataclass(frozen=True)
@@ -99,16 +99,22 @@ def synthesize(spec: Spec, *, robotics_init: bool = False, explicit_limit: int =
     if not reorder:
         enc.bdd.configure(reordering=False)
     game = build_game(enc, robotics_init=robotics_init)
-    sol = solve(game, record=want_strategy, reorder="adaptive" if reorder else None)
+    # A much more local FORCE order is trusted as is (sifting only if the fixpoint turns
+    # out slow); slugs' declared orders get sifting in the first pass.
+    policy = ("adaptive" if enc.order == "force" else "first-pass") if reorder else None
+    sol = solve(game, record=want_strategy, reorder=policy)
     t1 = time.perf_counter()
-    stats: dict[str, Any] = {"goal_rounds": sol.goal_rounds, "stopped_early": sol.stopped_early}
+    stats: dict[str, Any] = {"goal_rounds": sol.goal_rounds, "stopped_early": sol.stopped_early,
+                             "order": enc.order, "reorder": policy}
     realizability_ms = (t1 - t0) * 1e3
     controller = None
     core = counter = None
     strategy_ms = core_ms = 0.0
     if sol.realizable and want_strategy:
-        if reorder:
-            enc.bdd.configure(reordering=True)
+        # Moves the fixpoint could not keep (it was sifting) are recomputed, with sifting on;
+        # switching sifting on otherwise only triggers an expensive first reordering.
+        recompute = any(r is None for r in sol.iterates.recorded)  # type: ignore[union-attr]
+        enc.bdd.configure(reordering=bool(reorder and recompute))
         strategy = Strategy(game, sol.iterates)  # type: ignore[arg-type]
         enc.bdd.configure(reordering=False)
         semantics = "robotics" if robotics_init else "slugs"
