@@ -61,6 +61,8 @@ class Source:
     pronoun: bool = False
     #: Another reading of the source phrase (a same-coloured cube, a set with a relation), not its grounding.
     alt: bool = False
+    #: The first word of the source phrase (a preposition for PPs: "into", "next", "on").
+    first: str = ""
 
 
 @dataclass
@@ -222,8 +224,10 @@ class Generator:
 
     def __init__(self, wf: WorldFeatures, ctx: Context, plex: PhraseLexicon, ptype: str, span: tuple[int, int],
                  desc: Sequence[Source], admissible: "Admissible | None" = None, is_root: bool = False,
-                 rank=None, keep: frozenset[Symbol] = frozenset()):
+                 rank=None, keep: frozenset[Symbol] = frozenset(), local: Sequence[Source] = ()):
         self.is_root = is_root
+        #: Groundings of phrases earlier in the same sentence (not this phrase's descendants).
+        self.local = list(local)
         #: Scores candidates (the model's logits) to choose which actions to wrap and sequence;
         #: in training, ``keep`` adds the actions that occur inside the true groundings.
         self.rank = rank
@@ -305,7 +309,13 @@ class Generator:
             feats.append("c:held1")
         if sym in self.ctx_regions:
             feats.append("c:tgt1")
-        else:
+        for loc in self.local:  # mentioned earlier in this sentence: "pick up the blue one and hold it"
+            if sym in set(loc.symbol.walk()):
+                feats.append("c:s0")
+                if loc.symbol.kind == "sense":
+                    feats.append("c:s0_trigger")
+                break
+        if d is None and "c:s0" not in feats:
             o = self.world.get(oid)
             if any(isinstance(s, Symbol) and s.kind == "object" and dd == 1 and s.id in self.world
                    and self.world.get(s.id).type == o.type and s.id != oid
@@ -361,6 +371,12 @@ class Generator:
         d = self.recent.get(sym)
         if d is not None:
             feats.append(f"c:set_d{min(d, 3)}")
+        for loc in self.local:
+            if sym in set(loc.symbol.walk()):
+                feats.append("c:s0_set")
+                if loc.symbol.kind == "sense":
+                    feats.append("c:s0_trigger")
+                break
         if any(s.symbol == sym for s in self.desc):
             feats.append("a:eq_set")
         for s in self.desc:
@@ -444,6 +460,10 @@ class Generator:
         for sym, d in self.recent.items():  # earlier groups: "them"
             if sym.group == SET and sym not in self.out:
                 self.add(sym, self.set_features(sym))
+        for loc in self.local:  # groups said earlier in this sentence ("if you see a red cube, ... it")
+            for sub in loc.symbol.walk():
+                if sub.group == SET and sub not in self.out:
+                    self.add(sub, self.set_features(sub))
 
     def relations(self, atoms_only: bool = False) -> None:
         for r in _ATOM_RELATIONS:
@@ -507,6 +527,9 @@ class Generator:
                 feats.append("cor:same_obj")
             if r is not None and self.last_region is not None and r.symbol == self.last_region:
                 feats.append("cor:same_reg")
+            if o is not None and r is not None:
+                feats += self._inner_feats(Symbol.make("place", object=o.symbol, region=r.symbol,
+                                                       arm=a.symbol.get("arm") if a else None))
             self.add(sym, feats, {k: v for k, v in (("object", o), ("region", r), ("arm", a)) if v})
 
     # -------------------------------------------------------------- instructions
@@ -647,6 +670,11 @@ class Generator:
             if r.phrase == "implicit":
                 f.append("act:r_implicit_table")
                 r = None
+            else:
+                if r.first:
+                    f.append(f"act:r_first={r.first}")
+                if r.path:
+                    f.append(f"act:r_path={r.path}")
             if ref is not None and ref.kind == "object" and self.world.get(ref.id).is_bin:
                 f.append(f"act:{kind}:r_bin")
         if r is not None:
@@ -701,7 +729,10 @@ class Generator:
         own = [c for cs in by_kind.values() for c in cs[:3]][:2 * TOP_ACTIONS]
         own += [c for c in made if c.symbol in self.keep and c not in own]
         inner = [(c.symbol, "own") for c in own] + [(s.symbol, "lift") for s in lifted if s.symbol.group == ACTION]
+        # A wrapper's candidate carries its inner action's evidence too, so "never pick up the blue cube"
+        # and "pick up the blue cube" differ only by what the wrapper adds (the NEG, the trigger).
         for sym, how in inner:
+            base = self._inner_feats(sym)
             for w in ("whenever", "repeat"):
                 if self.adm is not None and not self.adm.allows_kind(w):
                     continue
@@ -710,14 +741,16 @@ class Generator:
                     feats.append(f"wrap:{w}_sense")
                     if any(s.symbol.get("object") == sym.get("object") for s in senses):
                         feats.append("wrap:sense_same_obj")
-                self.add(Symbol(w, (("rule", sym),)), feats)
+                self.add(Symbol(w, (("rule", sym),)), base + feats)
             for st in states:
-                self.add(Symbol("until", (("rule", sym), ("state", st.symbol))), ["until:plain", f"until:{how}"])
+                self.add(Symbol("until", (("rule", sym), ("state", st.symbol))),
+                         base + ["until:plain", f"until:{how}"])
         for pattern, feats in self.never_patterns():
-            self.add(Symbol("never", (("rule", pattern),)), feats)
+            base = self._inner_feats(pattern)
+            self.add(Symbol("never", (("rule", pattern),)), base + feats)
             for st in states:
                 self.add(Symbol("until", (("rule", Symbol("never", (("rule", pattern),))), ("state", st.symbol))),
-                         ["until:never"] + feats)
+                         base + ["until:never"] + feats)
         # sequences between own actions and lifted instructions (conjoined VPs, before/after clauses)
         firsts = [(c.symbol, "own", None) for c in own] + [(s.symbol, "lift", s) for s in lifted]
         for (x, hx, sx), (y, hy, sy) in itertools.permutations(firsts, 2):
@@ -732,7 +765,8 @@ class Generator:
                 feats.append(f"seq:first_{sx.ptype}")
             if _first_arg(x, "object") is not None and _first_arg(x, "object") == _first_arg(y, "object"):
                 feats.append("seq:same_obj")
-            self.add(Symbol("sequence", (("first", x), ("then", y))), feats)
+            base = sorted(set(self._inner_feats(x)) | set(self._inner_feats(y)))
+            self.add(Symbol("sequence", (("first", x), ("then", y))), base + feats)
         # triggers and states for subordinate clauses
         for s in self.desc:
             if s.symbol.group in (OBJECT, SET) and s.symbol.kind not in ("table",) and s.depth <= 2:
@@ -742,6 +776,13 @@ class Generator:
                 for r in self.of_group(REGION, max_depth=3):
                     self.add(Symbol("state", (("object", s.symbol), ("region", r.symbol))),
                              ["state:o_before_r" if s.span[1] <= r.span[0] else "state:o_after_r"])
+
+    def _inner_feats(self, sym: Symbol) -> list[str]:
+        """The composition evidence of an action candidate (its act:* features), if it was composed here."""
+        c = self.out.get(sym)
+        if c is None:
+            return []
+        return [f for f in c.feats if f.startswith("act:")]
 
     def never_patterns(self) -> list[tuple[Symbol, list[str]]]:
         """Safety patterns from the phrase's parts: never pick X, never put X (in R), never use an arm."""

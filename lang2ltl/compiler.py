@@ -409,8 +409,9 @@ class _Compiler:
 
     # ------------------------------------------------------------------ sections
     def initial(self) -> None:
-        self.add("sys_init", conj(self.at(c, self.world.get(c).support) for c in self.moving),
-                 f"{MODEL} cubes start where the world says")
+        self.add("sys_init", conj(self.at(c, ABSENT if self.world.get(c).arrives_at_ms is not None
+                                          else self.world.get(c).support) for c in self.moving),
+                 f"{MODEL} cubes start where the world says (arriving ones absent)")
         for a, am in self.arm.items():
             self.add("sys_init", eq(am.act_var, 0), f"{MODEL} the {a} arm starts idle")
             self.add("env_init", neg(boolvar(am.done_var)), f"{MODEL} nothing has completed at the start")

@@ -146,8 +146,27 @@ class Grounder:
     # -------------------------------------------------------------- one sentence
     def ground_sentence(self, sent: Sentence, world: World, ctx: Context, first: bool = False,
                         extra_sources: Sequence[Source] = ()) -> SentenceResult:
+        """Ground one sentence. When a pronoun follows other noun phrases of the same sentence
+        ("pick up the blue one and hold it"), a second pass gives every phrase the first pass's
+        groundings of the phrases before it, so "it" can find its antecedent in the sentence."""
         t0 = time.perf_counter()
         evals0 = self.factor_evaluations
+        first_pass = self._search(sent, world, ctx, first, extra_sources, None)
+        if needs_local(sent):
+            views = phrase_views(sent, self.lexicon, first)
+            best = first_pass[sent.root.id][0].groundings()
+            local = local_sources(sent, views, best)
+            hyps = self._search(sent, world, ctx, first, extra_sources, local)
+        else:
+            hyps = first_pass
+        best = hyps[sent.root.id][0]
+        phrases = best.groundings()
+        probs = {pid: dict(pp) for pid, pp in best.probs}
+        return SentenceResult(sent, phrases[sent.root.id], phrases, probs, best.logp,
+                              self.factor_evaluations - evals0, (time.perf_counter() - t0) * 1000)
+
+    def _search(self, sent: Sentence, world: World, ctx: Context, first: bool, extra_sources: Sequence[Source],
+                local: dict[str, list[Source]] | None) -> dict[str, list[Hyp]]:
         wf = self.world_features(world)
         views = phrase_views(sent, self.lexicon, first)
         ctx_used = ctx if self.contextual else Context()
@@ -169,7 +188,7 @@ class Grounder:
                 desc = _sources(sent, views, p, merged) + list(extra_sources)
                 rank = lambda cs, row=row: self.model.logits(row, [sorted(c.feats) for c in cs])  # noqa: E731
                 cands = Generator(wf, ctx_used, plex, view.type, view.span, desc, adm, p.parent is None,
-                                  rank).generate()
+                                  rank, local=(local or {}).get(p.id, ())).generate()
                 self.factor_evaluations += len(cands)
                 logits = self.model.logits(row, [sorted(c.feats) for c in cands])
                 for lp, chosen in kbest_assignments(logits, self.beam, log_count):
@@ -179,11 +198,7 @@ class Grounder:
                     out.append(Hyp(combo_logp + lp, g, sum((h.probs for h in combo), ()) + ((p.id, probs),)))
             out.sort(key=lambda h: -h.logp)
             hyps[p.id] = out[:self.beam]
-        best = hyps[sent.root.id][0]
-        phrases = best.groundings()
-        probs = {pid: dict(pp) for pid, pp in best.probs}
-        return SentenceResult(sent, phrases[sent.root.id], phrases, probs, best.logp,
-                              self.factor_evaluations - evals0, (time.perf_counter() - t0) * 1000)
+        return hyps
 
     def admissible(self, view: PhraseView, ling_ids: np.ndarray, plex: PhraseLexicon) -> Admissible:
         """First HDCG pass: which colours, types and kinds this phrase's subtree can use."""
@@ -261,9 +276,35 @@ def _sources(sent: Sentence, views: dict[str, PhraseView], p, merged: dict[str, 
         c, d, path = stack.pop(0)
         v = views[c.id]
         pron = c.type == "NP" and sent.tokens[c.head].pos == "PRON" and not sent.children(c)
+        first = sent.tokens[min(c.tokens)].lemma if c.tokens else ""
         for s in sorted(merged.get(c.id, ()), key=str):
-            out.append(Source(s, c.id, d, c.type, v.head_dep, c.span, path, pron))
+            out.append(Source(s, c.id, d, c.type, v.head_dep, c.span, path, pron, first=first))
         stack.extend((g, d + 1, f"{g.type}<{path}" if d < 3 else path) for g in sent.children(c))
+    return out
+
+
+def needs_local(sent: Sentence) -> bool:
+    """A pronoun noun phrase that comes after another noun phrase of the sentence."""
+    nps = [p for p in sent.phrases if p.type == "NP"]
+    return any(sent.tokens[p.head].pos == "PRON" and any(q.span[1] <= p.span[0] for q in nps if q is not p)
+               for p in nps)
+
+
+def local_sources(sent: Sentence, views: dict[str, PhraseView], ground: dict[str, frozenset[Symbol]]
+                  ) -> dict[str, list[Source]]:
+    """For every phrase: the entity groundings of phrases that end before it starts and are not its
+    ancestors or descendants (their own groundings, not their parents')."""
+    entries = []
+    for q in sent.phrases:
+        if q.type not in ("NP", "SBAR"):
+            continue
+        syms = [s for s in ground.get(q.id, ()) if s.group in ("object", "set") or s.kind == "sense"]
+        v = views[q.id]
+        for s in sorted(syms, key=str):
+            entries.append((q, Source(s, q.id, 1, q.type, v.head_dep, q.span)))
+    out: dict[str, list[Source]] = {}
+    for p in sent.phrases:
+        out[p.id] = [src for q, src in entries if q.span[1] <= p.span[0]]
     return out
 
 

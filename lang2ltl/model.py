@@ -223,11 +223,22 @@ def active_pairs(data: Dataset, ling_names: Sequence[str] | None = None,
     G = (data.LT @ (data.P @ ones)).tocoo()
     rows, cols = G.row.astype(np.int64), G.col.astype(np.int64)
     if ling_names is not None and sym_names is not None:
-        bad_l = np.array([n.startswith(STRUCTURAL) for n in ling_names])
-        bad_s = np.array([n.startswith(WORLD_ONLY) for n in sym_names])
-        keep = ~(bad_l[rows] & bad_s[cols])
+        struct_l = np.array([n.startswith(STRUCTURAL) for n in ling_names])
+        world_s = np.array([n.startswith(WORLD_ONLY) for n in sym_names])
+        keep = ~(struct_l[rows] & world_s[cols])
+        import os
+        if os.environ.get("L2L_BLOCK_LEX_STRUCT"):
+            struct_s = np.array([n.startswith(STRUCT_SYM) for n in sym_names])
+            keep &= ~(~struct_l[rows] & struct_s[cols])
         rows, cols = rows[keep], cols[keep]
     return rows, cols
+
+
+#: Symbol-side features about how a candidate was composed (argument positions, depths, sources):
+#: syntax decides these, not particular words.
+STRUCT_SYM = ("act:o_d", "act:r_d", "act:o_dep", "act:o_path", "act:o_NP", "act:o_PP", "act:o_before", "act:o_after",
+              "act:o_adjacent", "act:other_obj", "lift:d", "lift:NP", "lift:PP", "lift:VP", "lift:ADVP", "r:ref_d",
+              "sense:d", "set:rel_from", "set:exc_from", "set:desc")
 
 
 def train_weights(data: Dataset, l2: float = 1.0, max_iter: int = 300, tol: float = 1e-5,

@@ -223,7 +223,8 @@ class Plan:
 
 
 def check_english(parse) -> None:
-    """Reject text that is not English: too few of its words are English words WordNet or spaCy know."""
+    """Reject text that is not English: too few of its words are English words WordNet or spaCy know,
+    or five words or more without a single English function word ("the", "in", "it", ...)."""
     from .lexicon import load_lexicon
     from .parse import load_pipeline
     lex = load_lexicon()
@@ -233,7 +234,8 @@ def check_english(parse) -> None:
         raise NothingToDo("the text has no words")
     known = sum(1 for w in words if w in stop or (lex.wordnet is not None and lex.wordnet.synsets(w))
                 or (lex.wordnet is None))
-    if len(words) >= 3 and known / len(words) < 0.5:
+    function_words = sum(1 for w in words if w in stop)
+    if (len(words) >= 3 and known / len(words) < 0.5) or (len(words) >= 5 and function_words == 0):
         raise NothingToDo(f"the text does not look like English ({known} of {len(words)} words are English "
                           "words); lang2ltl understands English instructions")
 

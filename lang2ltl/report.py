@@ -17,6 +17,11 @@ def describe_symbol(sym, world) -> str:
         o = world.get(sym.id)
         what = f"the {o.color + ' ' if o.color else ''}{o.type}"
         return f"{sym.id} ({what})"
+    if sym.kind == "all" and sym.get("type", "cube") == "cube" and not sym.get("rel") and not sym.get("except"):
+        colour = sym.get("colour")
+        ids = [c.id for c in world.cubes if colour is None or c.color == colour]
+        if ids:
+            return f"{sym} (the {colour + ' ' if colour else ''}cubes: {', '.join(ids)})"
     return str(sym)
 
 

@@ -13,12 +13,6 @@ are now). The requests of one controller step are run together by
 :meth:`sim.session.SimSession.execute_step` (both arms at once when the sim allows,
 left arm first otherwise), so every request completes, or fails, within its step.
 
-Before dispatching, when one arm has a request and the other is idle, the loop
-steps the controller once more with the request still incomplete
-(``done_<arm>`` false, which the environment may always do): a request the
-controller then makes for the idle arm goes out in the same
-:meth:`~sim.session.SimSession.execute_step`, so the arms work at the same time.
-
 **Simulator to inputs**, at the next controller step:
 
 * ``done_<arm>``: the arm's skill succeeded; it stays true while the controller
@@ -165,13 +159,12 @@ class ClosedLoop:
         first_step: number of the first controller step (steps are numbered across re-plans).
         index: which controller this is (0 = the first, 1 after the first re-plan, ...).
         pick_retries: how often a pick whose cube slipped out while lifting is run again.
-        lookahead: extra controller steps taken to let the idle arm join a request.
         on_dispatch: called with each :class:`ActionRecord` before its step runs.
         on_result: called with each :class:`ActionRecord` when its skill has finished.
     """
 
     def __init__(self, sim: Any, compiled: CompiledTask, controller: Any, *, first_step: int = 0, index: int = 0,
-                 pick_retries: int = 2, lookahead: int = 1,
+                 pick_retries: int = 2,
                  on_dispatch: Callable[[ActionRecord], None] | None = None,
                  on_result: Callable[[ActionRecord], None] | None = None):
         self.sim = sim
@@ -183,7 +176,6 @@ class ClosedLoop:
         self.step_no = first_step
         self.first_step = first_step
         self.pick_retries = pick_retries
-        self.lookahead = lookahead
         self.on_dispatch = on_dispatch
         self.on_result = on_result
         self.goals = [c.formula for c in compiled.spec.sys_liveness]
@@ -252,6 +244,16 @@ class ClosedLoop:
             return None
         return min(float(self.world.get(c).arrives_at_ms or 0.0) for c in pending)
 
+    def unsensed(self) -> bool:
+        """Whether a declared arrival is on the table in the sim but not sensed by the controller yet."""
+        present = set(self.sim.state())
+        arrived = 0
+        for c in self.model.arrivals:
+            if c not in present:
+                break
+            arrived += 1
+        return arrived > self.sensed
+
     def believed_state(self) -> dict[str, str | None]:
         return model_state(self.model, self.world, self.val)
 
@@ -318,15 +320,6 @@ class ClosedLoop:
     def step(self) -> StepRecord:
         """Dispatch the pending requests, run them in the sim, and step the controller once."""
         pending = self._pending()
-        for _ in range(self.lookahead):
-            idle_arms = [am.arm for am in self.model.arms if self.act(am.arm) == 0]
-            if not pending or not idle_arms:
-                break
-            before = set(pending)
-            self._controller_step(self._quiet_inputs())
-            pending = self._pending()
-            if set(pending) == before:
-                break
         t_sim = self.sim.time_ms
         records = [ActionRecord(self.step_no, self._action_for(arm), controller=self.index) for arm in pending]
         for r in records:
@@ -376,7 +369,8 @@ class ClosedLoop:
                 continue
             if disturbed and rec.failure in DISTURBED_FAILURES:
                 raise Diverged(f"{rec.action.describe()} failed ({rec.failure}: {rec.detail}) after "
-                               + ", ".join(e.kind for e in events if e.kind != "arrival"))
+                               + "; ".join(f"{e.kind} {e.object or e.arm or ''}: {e.detail}"
+                                           for e in events if e.kind != "arrival"))
             raise SkillFailed(rec.action, rec.failure or "failed", rec.detail)
         present = self.sim.state()
         if self.model.arrived_var:

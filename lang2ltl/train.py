@@ -30,7 +30,7 @@ import scipy.sparse as sp
 from .candidates import RULE_FAMILIES, Generator, PhraseLexicon, Source, WorldFeatures, lexical_properties, rule_symbols
 from .discourse import Context, advance
 from .features import STOP, phrase_views
-from .infer import _sources
+from .infer import _sources, local_sources
 from .lexicon import Lexicon, load_lexicon
 from .model import Dataset, Model, train_counts, train_weights
 from .parse import Parser, Sentence
@@ -200,6 +200,7 @@ def build_examples(data: Sequence[AlignedSentence], anchors: dict[str, frozenset
         wf = wf_cache.setdefault(id(a.world), WorldFeatures(a.world))
         views = phrase_views(a.sentence, lexicon, a.first)
         children = a.gold if predicted is None else predicted[k]
+        local = local_sources(a.sentence, views, children)
         for p in a.sentence.bottom_up():
             if p.id not in a.gold:
                 continue
@@ -209,7 +210,7 @@ def build_examples(data: Sequence[AlignedSentence], anchors: dict[str, frozenset
             gold = a.gold[p.id]
             keep = frozenset(sub for g in gold for sub in g.walk())
             cands = Generator(wf, a.context, plex, view.type, view.span, desc, None, p.parent is None,
-                              keep=keep).generate()
+                              keep=keep, local=local.get(p.id, ())).generate()
             have = {c.symbol for c in cands}
             b.unreachable += len(gold - have)
             b.positives += len(gold & have)

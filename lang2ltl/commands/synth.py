@@ -21,7 +21,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from lang2ltl.errors import EXIT_BAD_INPUT, EXIT_OK, EXIT_UNREALIZABLE, BadInput
+    from lang2ltl.errors import EXIT_OK, EXIT_UNREALIZABLE, BadInput
     from lang2ltl.io import atomic_write_json, atomic_write_text
     from ltl.controller import ExplicitController
     from ltl.slugs import load_spec
