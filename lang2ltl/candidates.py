@@ -224,8 +224,11 @@ class Generator:
 
     def __init__(self, wf: WorldFeatures, ctx: Context, plex: PhraseLexicon, ptype: str, span: tuple[int, int],
                  desc: Sequence[Source], admissible: "Admissible | None" = None, is_root: bool = False,
-                 rank=None, keep: frozenset[Symbol] = frozenset(), local: Sequence[Source] = ()):
+                 rank=None, keep: frozenset[Symbol] = frozenset(), local: Sequence[Source] = (),
+                 siblings: Sequence[Source] = ()):
         self.is_root = is_root
+        #: Groundings of the phrases right after this one under the same parent (possible modifiers).
+        self.siblings = list(siblings)
         #: Groundings of phrases earlier in the same sentence (not this phrase's descendants).
         self.local = list(local)
         #: Scores candidates (the model's logits) to choose which actions to wrap and sequence;
@@ -309,6 +312,16 @@ class Generator:
             feats.append("c:held1")
         if sym in self.ctx_regions:
             feats.append("c:tgt1")
+        o_ = self.world.get(oid)
+        if o_.is_cube and self.ptype == "NP":
+            same_t = [c.id for c in self.world.present_cubes]
+            same_c = [c for c in same_t if self.world.get(c).color == o_.color]
+            for sib in self.siblings:  # "the green cube [on the left]" with the PP under the verb
+                if sib.symbol.group in (RELATION, REGION) and not (
+                        isinstance(sib.symbol.get("ref"), Symbol) and sib.symbol["ref"] == sym):
+                    tag = "" if sib.symbol.group == RELATION else "_region"
+                    okc = satisfies(self.world, oid, sib.symbol, same_c)
+                    feats.append(f"a:sib_{'sat' if okc else 'uns'}{tag}:{sib.symbol.kind}")
         for loc in self.local:  # mentioned earlier in this sentence: "pick up the blue one and hold it"
             if sym in set(loc.symbol.walk()):
                 feats.append("c:s0")
@@ -443,10 +456,19 @@ class Generator:
         rels = [s for s in self.of_group(RELATION, REGION, max_depth=2)]
         excs = [s for s in self.desc if s.symbol.group in (OBJECT, SET) and s.depth <= 2
                 and s.symbol.kind not in ("table", "missing")]
+        sib_rels = [x for x in self.siblings if x.symbol.group in (RELATION, REGION)]
+        sib_objs = [x for x in self.siblings if x.symbol.group in (OBJECT, SET) and x.symbol.kind != "table"]
         for base in bases:
             if self.adm is not None and not self.adm.allows_colour(base.get("colour")):
                 continue
             self.add(base, self.set_features(base))
+            for x in sib_rels:  # "everything [on the right]" with the PP under the verb
+                sym = base.replace(rel=x.symbol)
+                self.add(sym, self.set_features(sym) + ["set:rel_sibling", f"set:sib_first={x.first}"])
+            for x in sib_objs:  # "everything [except the blue block]"
+                if x.symbol != base:
+                    sym = base.replace(except_=x.symbol)
+                    self.add(sym, self.set_features(sym) + ["set:exc_sibling", f"set:sib_first={x.first}"])
             for r in rels:
                 sym = base.replace(rel=r.symbol)
                 self.add(sym, self.set_features(sym), {"rel": r})

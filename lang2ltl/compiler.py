@@ -445,6 +445,8 @@ class _Compiler:
             arr, arr_n = IntVar(self.arrived), IntVar(self.arrived, True)
             self.add("env_trans", disj([Compare("=", arr_n, arr), Compare("=", arr_n, Add(arr, Num(1)))]),
                      f"{MODEL} cubes arrive one at a time, in the declared order ({', '.join(self.arrivals)})")
+            self.add("env_liveness", Compare("=", arr, Num(len(self.arrivals))),
+                     f"{MODEL} every declared arriving cube eventually arrives")
 
     def effects(self) -> None:
         for c in self.moving:

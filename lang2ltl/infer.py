@@ -187,8 +187,9 @@ class Grounder:
                     merged.update(h.ground)
                 desc = _sources(sent, views, p, merged) + list(extra_sources)
                 rank = lambda cs, row=row: self.model.logits(row, [sorted(c.feats) for c in cs])  # noqa: E731
+                sib = sibling_sources(sent, views, p, {c: hyps[c][0].groundings()[c] for c in _later_siblings(sent, p)})
                 cands = Generator(wf, ctx_used, plex, view.type, view.span, desc, adm, p.parent is None,
-                                  rank, local=(local or {}).get(p.id, ())).generate()
+                                  rank, local=(local or {}).get(p.id, ()), siblings=sib).generate()
                 self.factor_evaluations += len(cands)
                 logits = self.model.logits(row, [sorted(c.feats) for c in cands])
                 for lp, chosen in kbest_assignments(logits, self.beam, log_count):
@@ -280,6 +281,33 @@ def _sources(sent: Sentence, views: dict[str, PhraseView], p, merged: dict[str, 
         for s in sorted(merged.get(c.id, ()), key=str):
             out.append(Source(s, c.id, d, c.type, v.head_dep, c.span, path, pron, first=first))
         stack.extend((g, d + 1, f"{g.type}<{path}" if d < 3 else path) for g in sent.children(c))
+    return out
+
+
+def _later_siblings(sent: Sentence, p) -> list[str]:
+    """Ids of the siblings after ``p`` up to the next noun or verb phrase (processed before ``p``)."""
+    if p.parent is None:
+        return []
+    out = []
+    for c in sent.children(sent.phrase(p.parent)):
+        if c.span[0] < p.span[1] or c.id == p.id:
+            continue
+        if c.type in ("NP", "VP", "SBAR"):
+            break
+        out.append(c.id)
+    return out
+
+
+def sibling_sources(sent: Sentence, views: dict[str, PhraseView], p, ground: dict[str, frozenset[Symbol]]
+                    ) -> list[Source]:
+    """Groundings of the phrases right after ``p`` under the same parent: modifiers spaCy may have attached
+    to the verb ("pick up [the green cube] [on the left]")."""
+    out = []
+    for cid in _later_siblings(sent, p):
+        c = sent.phrase(cid)
+        first = sent.tokens[min(c.tokens)].lemma if c.tokens else ""
+        for s in sorted(ground.get(cid, ()), key=str):
+            out.append(Source(s, cid, 1, c.type, views[cid].head_dep, c.span, c.type, first=first))
     return out
 
 

@@ -30,7 +30,7 @@ import scipy.sparse as sp
 from .candidates import RULE_FAMILIES, Generator, PhraseLexicon, Source, WorldFeatures, lexical_properties, rule_symbols
 from .discourse import Context, advance
 from .features import STOP, phrase_views
-from .infer import _sources, local_sources
+from .infer import _later_siblings, _sources, local_sources, sibling_sources
 from .lexicon import Lexicon, load_lexicon
 from .model import Dataset, Model, train_counts, train_weights
 from .parse import Parser, Sentence
@@ -209,8 +209,10 @@ def build_examples(data: Sequence[AlignedSentence], anchors: dict[str, frozenset
             desc = _sources(a.sentence, views, p, children)
             gold = a.gold[p.id]
             keep = frozenset(sub for g in gold for sub in g.walk())
+            sib = sibling_sources(a.sentence, views, p, {c: children.get(c, frozenset())
+                                                         for c in _later_siblings(a.sentence, p)})
             cands = Generator(wf, a.context, plex, view.type, view.span, desc, None, p.parent is None,
-                              keep=keep, local=local.get(p.id, ())).generate()
+                              keep=keep, local=local.get(p.id, ()), siblings=sib).generate()
             have = {c.symbol for c in cands}
             b.unreachable += len(gold - have)
             b.positives += len(gold & have)

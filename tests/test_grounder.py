@@ -122,7 +122,7 @@ def test_beam_search_equals_brute_force_on_a_small_tree(monkeypatch, parser):
     table = {}
 
     class Stub:
-        def __init__(self, wf, ctx, plex, ptype, span, desc, adm=None, is_root=False, rank=None, keep=(), local=()):
+        def __init__(self, wf, ctx, plex, ptype, span, desc, adm=None, is_root=False, rank=None, **kw):
             self.key = (ptype, span, tuple(sorted(str(d.symbol) for d in desc if d.depth == 1)))
 
         def generate(self):
