@@ -22,7 +22,9 @@ in the arm, a place puts the held cube on its target, a lost grasp puts it on
 the table, an arrival puts a cube on the table; otherwise supports stay. An
 arm holds at most one cube, picks only clear cubes, stacks only on clear
 cubes, and the arms never work on the same cube at once. The environment may
-make each arm lose at most ``max_losses`` grasps, only while carrying.
+make each arm lose at most ``max_losses`` grasps, only while carrying. Cubes
+that arrive later start absent, arrive one at a time in the declared order,
+and every one of them eventually arrives (an environment liveness).
 
 **Instructions** (labelled with their sentences). All goals form one
 conjunctive liveness (the final arrangement), so achieving one goal never

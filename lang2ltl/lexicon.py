@@ -180,6 +180,24 @@ class Lexicon:
         self.wordnet = wordnet
         self.moby = moby
 
+    @functools.lru_cache(maxsize=50_000)
+    def neighbours(self, lemma: str, upos: str = "") -> tuple[str, ...]:
+        """Single words near ``lemma``: its WordNet synonyms, hypernyms and hyponyms (one hop, first
+        senses) and its Moby thesaurus entries; used to simulate unseen words in training."""
+        out: dict[str, None] = {}
+        wn = self.wordnet
+        if wn is not None:
+            pos = {"NOUN": "n", "PROPN": "n", "VERB": "v", "ADJ": "a", "ADV": "r"}.get(upos)
+            for syn in wn.synsets(lemma, pos)[:2]:
+                related = [syn] + list(wn.hypernyms(syn)) + list(wn.similar(syn))
+                for r in related:
+                    for w in wn.lemmas(r):
+                        out.setdefault(w, None)
+        if self.moby is not None:
+            for w in sorted(self.moby.related(lemma))[:40]:
+                out.setdefault(w, None)
+        return tuple(w for w in out if w.isalpha() and w != lemma and len(w) > 2)
+
     @functools.lru_cache(maxsize=100_000)
     def supersense(self, lemma: str, upos: str = "") -> str | None:
         """The supersense of a lemma's most frequent sense for a spaCy part of speech (None if unknown)."""

@@ -44,6 +44,17 @@ ALIGN_MIN = 0.5
 L2 = 1.0
 #: A linguistic feature must occur in this many phrases to get weights (a word seen once generalizes nowhere).
 MIN_LING_COUNT = 2
+#: Share of training phrases added again with one word swapped for a lexicon neighbour (simulated unseen words).
+UNSEEN_RATE = 0.25
+
+
+def _holdout_words() -> set[str]:
+    """The lexical holdout's words: never put into training text, not even as simulated neighbours."""
+    try:
+        from corpora.splits import lexical_words
+        return set(lexical_words())
+    except Exception:  # noqa: BLE001 - training outside the shipped corpus has no holdout
+        return set()
 #: Negatives kept per phrase (all positives are always kept); the rest are subsampled with weight 1/rate.
 NEGATIVE_RATE = 1.0
 ANCHOR_MIN_COUNT = 2
@@ -188,11 +199,40 @@ class Built:
     phrases: int = 0
 
 
+def _unseen_variant(view, sent: Sentence, lexicon: Lexicon, rng: random.Random, avoid: set[str]):
+    """The phrase with one content word swapped for a lexicon neighbour (``grab`` for ``take``), so the
+    weights of the lexicon features are learned the way they are used: on words training never saw."""
+    own = [sent.tokens[i] for i in sent.phrase(view.id).words
+           if sent.tokens[i].pos in ("NOUN", "VERB", "ADJ") and sent.tokens[i].lemma.isalpha()]
+    if not own:
+        return None
+    tok = rng.choice(own)
+    cands = [w for w in lexicon.neighbours(tok.lemma, tok.pos) if w not in avoid]
+    if not cands:
+        return None
+    new = rng.choice(cands)
+    drop = {f"w={tok.lower}", f"l={tok.lemma}"}
+    ss = lexicon.supersense(tok.lemma, tok.pos)
+    if ss:
+        drop.add(f"ss={ss}")
+    ling = [f for f in view.ling if f not in drop] + [f"w={new}", f"l={new}"]
+    new_ss = lexicon.supersense(new, tok.pos)
+    if new_ss:
+        ling.append(f"ss={new_ss}")
+    words = tuple(new if w in (tok.lower, tok.lemma) else w for w in view.content_words)
+    return ling, words
+
+
 def build_examples(data: Sequence[AlignedSentence], anchors: dict[str, frozenset[str]], lexicon: Lexicon | None,
-                   rules: bool = True, predicted: Sequence[dict[str, frozenset[Symbol]]] | None = None) -> Built:
+                   rules: bool = True, predicted: Sequence[dict[str, frozenset[Symbol]]] | None = None,
+                   unseen_rate: float = 0.0, avoid: Iterable[str] = (), seed: int = 0) -> Built:
     """Examples for every aligned phrase. Descendants' groundings are the true ones, or, with
-    ``predicted`` (one mapping per sentence), what a first-round model predicted for them."""
+    ``predicted`` (one mapping per sentence), what a first-round model predicted for them. With
+    ``unseen_rate``, that share of phrases is also added with one word swapped for a lexicon
+    neighbour outside ``avoid`` (the lexical holdout's words are never used)."""
     b = Built()
+    rng = random.Random(seed)
+    avoid = set(avoid)
     cache: dict = {}
     wf_cache: dict[int, WorldFeatures] = {}
     for k, a in enumerate(data):
@@ -221,17 +261,32 @@ def build_examples(data: Sequence[AlignedSentence], anchors: dict[str, frozenset
             b.cands.append([sorted(c.feats) for c in cands])
             b.labels.append([1 if c.symbol in gold else 0 for c in cands])
             b.counts.append(len(gold & have))
+            rc, rl = [], []
             if rules:
                 used = set()
                 for s in gold:
                     used |= rule_symbols(s, a.world)
-                rc, rl = [], []
                 for fam, names in RULE_FAMILIES.items():
                     for r in names:
                         rc.append([f"rule={r}", f"rulefam={fam}"] + plex.features(r))
                         rl.append(1 if r in used else 0)
                 b.rule_cands.append(rc)
                 b.rule_labels.append(rl)
+            if unseen_rate and lexicon is not None and rng.random() < unseen_rate:
+                variant = _unseen_variant(view, a.sentence, lexicon, rng, avoid)
+                if variant is not None:
+                    vling, vwords = variant
+                    vplex = PhraseLexicon(vwords, anchors, lexicon, cache)
+                    vc = Generator(wf, a.context, vplex, view.type, view.span, desc, None, p.parent is None,
+                                   keep=keep, local=local.get(p.id, ()), siblings=sib).generate()
+                    b.ling.append(vling)
+                    b.cands.append([sorted(c.feats) for c in vc])
+                    b.labels.append([1 if c.symbol in gold else 0 for c in vc])
+                    b.counts.append(len(gold & {c.symbol for c in vc}))
+                    if rules:
+                        b.rule_cands.append([[f"rule={r}", f"rulefam={fam}"] + vplex.features(r)
+                                             for fam, names in RULE_FAMILIES.items() for r in names])
+                        b.rule_labels.append(rl)
     return b
 
 
@@ -286,7 +341,8 @@ def to_dataset(ling_lists, cand_lists, label_lists, ling_index, sym_index, negat
 
 def train(entries: Sequence, l2: float = L2, max_iter: int = 300, negative_rate: float = NEGATIVE_RATE,
           parser: Parser | None = None, lexicon: Lexicon | None | bool = True, families: Sequence[str] = (),
-          rounds: int = 2, beam: int = 3, progress=None) -> Model:
+          rounds: int = 2, beam: int = 3, unseen_rate: float = UNSEEN_RATE,
+          avoid_words: Iterable[str] | None = None, progress=None) -> Model:
     """Train a model on corpus entries. ``families`` lists feature-family prefixes to drop (ablations).
 
     With ``rounds=2`` a second round adds examples whose descendants carry the first
@@ -297,7 +353,8 @@ def train(entries: Sequence, l2: float = L2, max_iter: int = 300, negative_rate:
     data = aligned_sentences(entries, parser)
     t_parse = time.perf_counter()
     anchors = learn_anchors(data)
-    built = build_examples(data, anchors, lex)
+    avoid = set(avoid_words) if avoid_words is not None else _holdout_words()
+    built = build_examples(data, anchors, lex, unseen_rate=unseen_rate, avoid=avoid)
     drop = tuple(families)
     if families:
         built.ling = [[f for f in fl if not f.startswith(drop)] for fl in built.ling]
@@ -321,7 +378,8 @@ def train(entries: Sequence, l2: float = L2, max_iter: int = 300, negative_rate:
         from .infer import Grounder
         g = Grounder(first, beam=beam, mode="mdcg", lexicon=lex)
         predicted = [g.ground_sentence(a.sentence, a.world, a.context, a.first).phrases for a in data]
-        b2 = build_examples(data, anchors, lex, rules=False, predicted=predicted)
+        b2 = build_examples(data, anchors, lex, rules=False, predicted=predicted, unseen_rate=unseen_rate,
+                            avoid=avoid, seed=1)
         if families:
             b2.ling = [[f for f in fl if not f.startswith(drop)] for fl in b2.ling]
             b2.cands = [[[f for f in c if not f.startswith(drop)] for c in cs] for cs in b2.cands]
@@ -348,7 +406,7 @@ def train(entries: Sequence, l2: float = L2, max_iter: int = 300, negative_rate:
     meta = {"entries": [e.id for e in entries], "sentences": len(data), "phrases": built.phrases,
             "examples": int(ds.y.size), "positives": built.positives, "unreachable": built.unreachable,
             "unaligned_spans": built.unaligned_spans, "l2": l2, "negative_rate": negative_rate,
-            "dropped_families": list(families), "optimizer": stats, "optimizer_round2": stats2, "rounds": rounds,
+            "dropped_families": list(families), "unseen_rate": unseen_rate, "optimizer": stats, "optimizer_round2": stats2, "rounds": rounds,
             "rule_optimizer": rstats,
             "timings_ms": {"parse": round((t_parse - t0) * 1000, 1), "features": round((t_feats - t_parse) * 1000, 1),
                            "optimize": round((t1 - t_feats) * 1000, 1), "total": round((t1 - t0) * 1000, 1)},
