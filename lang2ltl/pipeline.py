@@ -224,7 +224,7 @@ class Plan:
 
 def check_english(parse) -> None:
     """Reject text that is not English: too few of its words are English words WordNet or spaCy know,
-    or five words or more without a single English function word ("the", "in", "it", ...)."""
+    or, in five words or more, neither an English function word ("the", "in", "it", ...) nor 80 % known words."""
     from .lexicon import load_lexicon
     from .parse import load_pipeline
     lex = load_lexicon()
@@ -235,7 +235,8 @@ def check_english(parse) -> None:
     known = sum(1 for w in words if w in stop or (lex.wordnet is not None and lex.wordnet.synsets(w))
                 or (lex.wordnet is None))
     function_words = sum(1 for w in words if w in stop)
-    if (len(words) >= 3 and known / len(words) < 0.5) or (len(words) >= 5 and function_words == 0):
+    if (len(words) >= 3 and known / len(words) < 0.5) or (len(words) >= 5 and function_words == 0
+                                                          and known / len(words) < 0.8):
         raise NothingToDo(f"the text does not look like English ({known} of {len(words)} words are English "
                           "words); lang2ltl understands English instructions")
 
