@@ -44,7 +44,6 @@ caller's decision (:meth:`ClosedLoop.next_arrival_ms`).
 from __future__ import annotations
 
 import logging
-import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping, Sequence
 
@@ -415,7 +414,3 @@ class ClosedLoop:
             if should_pause is not None and should_pause():
                 return "paused"
             self.step()
-
-
-def wall_ms_since(t0: float) -> float:
-    return (time.perf_counter() - t0) * 1000.0

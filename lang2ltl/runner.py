@@ -44,7 +44,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Sequence
 
-from .compiler import CompiledTask
 from .errors import (EXIT_BAD_INPUT, EXIT_EXECUTION_FAILED, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_OK,
                      EXIT_UNREALIZABLE, BadInput, ExecutionFailed, Lang2LtlError, Unrealizable)
 from .executor import run_symbolic
@@ -127,10 +126,6 @@ class RunResult:
     run_dir: Path | None = None
 
 
-class Interrupted(Exception):
-    pass
-
-
 @dataclass
 class _Stream:
     """Streaming state: the monologue so far."""
@@ -144,7 +139,8 @@ class Episode:
     """One ``lang2ltl run`` (see the module docstring)."""
 
     def __init__(self, world: World, text: str, options: RunOptions, observer: Observer | None = None,
-                 run_dir: Path | None = None, world_source: str = "", grounder: Any = None, parser: Any = None):
+                 run_dir: Path | None = None, world_source: str = "", grounder: Any = None, parser: Any = None,
+                 spans: Sequence[tuple[int, int]] | None = None):
         self.world = world
         self.text = text
         self.options = options
@@ -153,6 +149,7 @@ class Episode:
         self.world_source = world_source
         self.grounder = grounder
         self.parser = parser
+        self.spans = list(spans) if spans is not None else None   # caller-given sentence boundaries
         self.sim: Any = None
         self.loop: ClosedLoop | None = None
         self.loops: list[ClosedLoop] = []
@@ -220,7 +217,7 @@ class Episode:
         from .pipeline import NothingToDo, check_english
         self.parser = self.parser or Parser()
         t = time.perf_counter()
-        parse = self.parser.parse(self.text)
+        parse = self.parser.parse(self.text, self.spans)
         check_english(parse)
         self.timings["segment_ms"] = (time.perf_counter() - t) * 1000
         texts = [s.text for s in parse.sentences]
@@ -246,7 +243,8 @@ class Episode:
         for i, s in enumerate(texts):
             self.observer.sentence(i, s, self._due(i))
         t = time.perf_counter()
-        plan = plan_text(self.world, self.text, grounder, self.parser, max_losses=self.options.max_losses)
+        plan = plan_text(self.world, self.text, grounder, self.parser, max_losses=self.options.max_losses,
+                         sentences=self.spans)
         plan_ms = (time.perf_counter() - t) * 1000
         self.clock_ms += plan_ms
         self.timings.update({k: round(v, 1) for k, v in plan.timings.items()})

@@ -35,7 +35,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     where.add_argument("--world", metavar="W.json", help="world file (CONTRACTS format)")
     where.add_argument("--task", choices=("sorting", "stacking"),
                        help="a seeded random world for this task (feasible for the arms' reach)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the random world and of the simulator (default 0)")
+    p.add_argument("--seed", type=int, default=0, metavar="N", help="seed of the random world and of the simulator (default 0)")
     p.add_argument("--stream", action="store_true",
                    help="ground and execute sentence by sentence as they arrive (one every --pace seconds)")
     p.add_argument("--pace", type=float, default=2.0, metavar="S",
@@ -46,12 +46,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--size", default="480x360", metavar="WxH", help="video size (default 480x360)")
     p.add_argument("--render-every", type=int, default=5, metavar="K",
                    help="render every K-th 50 ms control step (default 5)")
-    p.add_argument("--fps", type=int, default=8, help="video frame rate (default 8: twice real time with K=5)")
+    p.add_argument("--fps", type=int, default=8, metavar="F", help="video frame rate (default 8: twice real time with K=5)")
     p.add_argument("--report", metavar="OUT.json", help="also write the report here")
     p.add_argument("--faults", metavar="FAULTS.json",
                    help='scripted faults, e.g. [{"kind": "release", "arm": "left"}] (see sim/README.md)')
-    p.add_argument("--grasp-retries", type=int, default=1, help="skill-level retries of a failed grasp (default 1)")
-    p.add_argument("--max-losses", type=int, default=1,
+    p.add_argument("--grasp-retries", type=int, default=1, metavar="N", help="skill-level retries of a failed grasp (default 1)")
+    p.add_argument("--max-losses", type=int, default=1, metavar="N",
                    help="lost grasps per arm the controller must recover from (default 1)")
     p.add_argument("--max-sim", type=float, default=600.0, metavar="S",
                    help="longest episode in simulated seconds; later arrivals never happen (default 600)")
@@ -185,8 +185,8 @@ class ConsolePrinter:
 
     def groundings(self, index: int, words: dict) -> None:
         for ph in words["phrases"]:
-            self.line(f"      {ph}")
-        self.line(f"   => {', '.join(words['root']) or '(nothing to do)'}")
+            self.line(f"  [s{index}] {ph}")
+        self.line(f"  [s{index}] => {', '.join(words['root']) or '(nothing to do)'}")
 
     def plan(self, outcome, why: str) -> None:
         from lang2ltl.report import spec_size
@@ -248,7 +248,8 @@ class ConsolePrinter:
         status = report.get("status")
         if status == "success":
             n = len(j["compared"]) if j else 0
-            self.line(f"verdict: success: the scene matches the prediction for all {n} cubes that appeared, "
+            cubes = "the cube" if n == 1 else f"all {n} cubes"
+            self.line(f"verdict: success: the scene matches the prediction for {cubes} that appeared, "
                       "and the task checks pass")
         elif j is not None and not j["ok"]:
             self.line("verdict: FAILED: " + "; ".join(j["mismatches"] + j["task_failures"]))
