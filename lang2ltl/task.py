@@ -62,6 +62,10 @@ class HandoverNeeded(Lang2LtlError):
     exit_code = 4
 
 
+class ArmOutOfReach(HandoverNeeded):
+    """The arm the words name cannot reach the cube or where it must go."""
+
+
 class BadInstruction(BadInput):
     """An instruction that cannot mean anything here (picking up a bin, a cube on itself)."""
 
@@ -463,6 +467,12 @@ def _finish(b: _Builder) -> list[Goal]:
                                        g["ins"].label, forbidden)
                 b.notes.append(f"{g['ins'].label.split(' ')[0]} {cube}: {g['arm']} arm "
                                f"(reaches {cube} and {g['target'] or 'hold'}, nearer the destination)")
+        else:
+            prev = b.goals[prev_of[gi]] if gi in prev_of else None
+            in_hand = (prev["kind"] == "hold" and prev["arm"] == g["arm"]) if prev is not None \
+                else w.get(cube).held_by == g["arm"]
+            _check_named_arm(g["arm"], None if in_hand else position[cube], _target_position(w, g["target"], position), cube,
+                             g["target"], g["ins"].label)
         if g["target"] is not None:
             position[cube] = _target_position(w, g["target"], position) or position[cube]
     goals = []
@@ -482,6 +492,15 @@ def _target_position(world: World, target: str | None, position: dict) -> tuple[
     if target in position:
         return position[target]
     return world.get(target).position
+
+
+def _check_named_arm(arm: str, at: Sequence[float] | None, dest: Sequence[float] | None, cube: str,
+                     target: str | None, label: str) -> None:
+    """An arm the speaker named is taken at its word, so it must reach both ends of the move."""
+    if at is not None and not arm_reaches(arm, at):
+        raise ArmOutOfReach(f"{label}: the {arm} arm cannot reach {cube}")
+    if dest is not None and not arm_reaches(arm, dest):
+        raise ArmOutOfReach(f"{label}: the {arm} arm cannot reach {target}")
 
 
 def _choose_arm(world: World, at: Sequence[float], dest: Sequence[float] | None, cube: str, label: str,

@@ -156,3 +156,6 @@ def test_compile_cli_writes_checkable_outputs(tmp_path):
     g.write_text('{"sentences": [{"root": ["place(object=r9, region=in(left_bin))"]}]}')
     res = subprocess.run(cli + ["compile", str(world), str(g)], capture_output=True, text=True)
     assert res.returncode == 2 and "unknown object 'r9'" in res.stderr and "Traceback" not in res.stderr
+    g.write_text('{"sentences": [{"root": ["place(object=b2, region=in(right_bin), arm=left)"]}]}')
+    res = subprocess.run(cli + ["compile", str(world), str(g)], capture_output=True, text=True)
+    assert res.returncode == 4 and "left arm cannot reach b2" in res.stderr and "Traceback" not in res.stderr

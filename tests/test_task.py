@@ -3,7 +3,7 @@ import pytest
 
 from lang2ltl.discourse import run
 from lang2ltl.symbols import parse_symbol
-from lang2ltl.task import BadInstruction, HandoverNeeded, MissingObject, build_task
+from lang2ltl.task import ArmOutOfReach, BadInstruction, HandoverNeeded, MissingObject, build_task
 from lang2ltl.world import parse_world
 
 # Each arm reaches its own half of the table (and a strip along the centre line): reds and the
@@ -49,6 +49,15 @@ def test_handover_is_reported_when_no_arm_reaches_both_ends():
         {"id": "r3", "type": "cube", "color": "red", "position": [0.08, -0.40, 0.02]}]})
     with pytest.raises(HandoverNeeded, match="handing cubes between arms"):
         task(far, ["place(r3, in(left_bin))"])  # only the right arm reaches r3, only the left the left bin
+
+
+def test_a_named_arm_must_reach_the_cube_and_its_destination():
+    with pytest.raises(ArmOutOfReach, match="left arm cannot reach b2"):
+        task(SORT, ["place(b2, in(right_bin), arm=left)"])
+    with pytest.raises(ArmOutOfReach, match="right arm cannot reach left_bin"):
+        task(SORT, ["place(y1, in(left_bin), arm=right)"])  # y1 is on the centre strip: both arms reach it
+    assert task(SORT, ["place(y1, in(left_bin), arm=left)"]).goals[0].arm == "left"
+    assert task(SORT, ["pick(b1, arm=right)"], ["place(b1, in(right_bin), arm=right)"]).goals[-1].arm == "right"
 
 
 def test_then_orders_after_the_previous_sentence_and_before_reverses():
