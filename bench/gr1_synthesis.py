@@ -97,15 +97,23 @@ def spec_path(name: str) -> Path:
 # ============================================================== part 1: benchmarks
 
 def run_ours(name: str) -> dict:
+    """Realizability, then the strategy as BDD relations S_j (comparable to omega's transducer;
+    the symbolic controller itself only needs the fixpoint's entries, ``controller_ms``)."""
     path = spec_path(name)
     w0, c0 = time.perf_counter(), time.process_time()
     spec = load_spec(path)
     parse_ms = (time.perf_counter() - w0) * 1e3
     r = synthesize(spec, explicit_limit=0, want_core=False)
-    cpu_ms = (time.process_time() - c0) * 1e3
     assert r.realizable, name
+    w1 = time.perf_counter()
+    strategy = r.controller.strategy
+    for j in range(strategy.num_goals):
+        strategy.relation(j)
+    relations_ms = (time.perf_counter() - w1) * 1e3
+    cpu_ms = (time.process_time() - c0) * 1e3
     return {"parse_ms": parse_ms, "realizability_ms": parse_ms + r.realizability_ms,
-            "strategy_ms": r.strategy_ms, "cpu_ms": cpu_ms, "goal_rounds": r.stats.get("goal_rounds")}
+            "controller_ms": r.strategy_ms, "strategy_ms": r.strategy_ms + relations_ms, "cpu_ms": cpu_ms,
+            "goal_rounds": r.stats.get("goal_rounds"), "order": r.stats.get("order")}
 
 
 def run_omega(name: str, timeout: float) -> dict:
@@ -303,9 +311,10 @@ VARIANTS = {
 }
 
 
-def ablation_row(label: str, spec, timeout: float, order: str = "force", reorder: str | None = "adaptive",
+def ablation_row(label: str, spec, timeout: float, order: str = "auto", reorder: str | None = "default",
                  max_growth: float | None = None, variant: str = "ltl") -> dict:
-    """Encode + fixpoint with one setting changed. ``reorder="always"`` leaves CUDD's
+    """Encode + fixpoint with one setting changed. ``reorder="default"`` is synthesize's policy
+    (adaptive for a FORCE order, first-pass for the declared one); ``"always"`` leaves CUDD's
     automatic sifting on for the whole run (the textbook variants always run that way)."""
     w0, c0 = time.perf_counter(), time.process_time()
     try:
@@ -313,11 +322,14 @@ def ablation_row(label: str, spec, timeout: float, order: str = "force", reorder
             enc = Encoding(spec, order=order)
             if max_growth is not None:
                 enc.bdd.configure(max_growth=max_growth)
-            if reorder is None:
-                enc.bdd.configure(reordering=False)
             game = build_game(enc)
+            if reorder == "off":  # sifting during the build only
+                enc.bdd.configure(reordering=False)
+                reorder = None
+            if reorder == "default":
+                reorder = "adaptive" if enc.order == "force" else "first-pass"
             if variant == "ltl":
-                ok = solve(game, record=False, reorder=None if reorder in (None, "always") else reorder).realizable
+                ok = solve(game, record=True, reorder=None if reorder in (None, "always") else reorder).realizable
             else:
                 if variant == "plain_cox":
                     game.cox = _PlainCox(game)  # type: ignore[method-assign]
@@ -336,13 +348,15 @@ ABLATION = [
     ("+ recycle X from the previous pass", dict(variant="recycle", reorder="always")),
     ("+ clip X to z", dict(variant="recycle_clip", reorder="always")),
     ("+ Gauss-Seidel z", dict(variant="recycle_clip_gs", reorder="always")),
+    ("  the same, but cox without and_exists/or_forall", dict(variant="plain_cox", reorder="always")),
     ("ltl.fixpoint (+ goal worklist, early Y stop), sifting always on", dict(reorder="always")),
-    ("ltl.fixpoint, sifting in the first pass only", dict(reorder="first-pass")),
-    ("ltl.fixpoint, adaptive sifting (default)", dict()),
-    ("default, but declared variable order", dict(order="declared")),
-    ("default, but CUDD's max_growth 1.2", dict(max_growth=1.2)),
-    ("default, but no dynamic reordering at all", dict(reorder=None)),
-    ("+ Gauss-Seidel z, but cox without and_exists/or_forall", dict(variant="plain_cox", reorder="always")),
+    ("ltl defaults (auto order; sifting adaptive for FORCE, first pass for declared)", dict()),
+    ("defaults, but sifting in the first pass only", dict(reorder="first-pass")),
+    ("defaults, but adaptive sifting", dict(reorder="adaptive")),
+    ("defaults, but declared order", dict(order="declared")),
+    ("defaults, but FORCE order", dict(order="force")),
+    ("defaults, but CUDD's max_growth 1.2", dict(max_growth=1.2)),
+    ("defaults, but no sifting after the build", dict(reorder="off")),
 ]
 
 
@@ -376,9 +390,11 @@ def render(results: dict) -> str:
     out.append("## GenBuf and AMBA (jcss12)")
     out.append("")
     out.append("Realizability = parse + encode + fixpoint (ltl), translation + `solve_streett_game` + "
-               "`is_realizable` (omega). Strategy = symbolic strategy (ltl), `make_streett_transducer` "
-               "(omega). *omega / ltl* and *slugs / ltl* are speed-ups of ltl (higher is better); slugs "
-               "figures are realizability only, from the benchmarks README.")
+               "`is_realizable` (omega). Strategy = the symbolic controller plus the per-goal strategy "
+               "relations built as BDDs (ltl; the controller alone needs only the fixpoint's iterates), "
+               "`make_streett_transducer` (omega). *omega / ltl* and *slugs / ltl* are speed-ups of ltl "
+               "(higher is better); slugs figures are realizability only, from the benchmarks README. "
+               "CPU = ltl's process time for both phases.")
     out.append("")
     out.append("| spec | ltl realizability ms | ltl strategy ms | ltl CPU ms | omega realizability ms | "
                "omega strategy ms | omega / ltl (realiz.) | omega / ltl (strategy) | slugs s | slugs / ltl |")
@@ -431,6 +447,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-ablation", action="store_true")
     ap.add_argument("--timeout", type=float, default=900.0, help="seconds per omega phase and ablation run")
     ap.add_argument("--out", default=str(RESULTS), help="results directory")
+    ap.add_argument("--omega-from", metavar="JSON",
+                    help="reuse omega's figures from an earlier results file (omega does not change)")
     args = ap.parse_args(argv)
 
     names = [f"genbuf_{n}" for n in GENBUF] + [f"jcss12_{n}" for n in JCSS]
@@ -444,16 +462,22 @@ def main(argv: list[str] | None = None) -> int:
         "command": "python bench/gr1_synthesis.py " + " ".join(argv if argv is not None else sys.argv[1:]),
     }, "benchmarks": [], "robot": [], "ablation": {}, "notes": []}
 
+    earlier = {}
+    if args.omega_from:
+        earlier = {r["spec"]: r.get("omega") for r in json.loads(Path(args.omega_from).read_text())["benchmarks"]}
     for name in names:
         ours = run_ours(name)
         row = {"spec": name, "ltl": ours}
-        if not args.no_omega:
+        if earlier.get(name):
+            row["omega"] = dict(earlier[name], reused=True)
+        elif not args.no_omega:
             row["omega"] = run_omega(name, args.timeout)
         results["benchmarks"].append(row)
-        om = row.get("omega") or {}
+        om = row.get("omega")
+        omega_text = (f"omega {fmt(om.get('realizability_ms')):>9} ms  {fmt(om.get('strategy_ms')):>9} ms"
+                      if om else "omega not run")
         print(f"{name:10s} ltl realizability {fmt(ours['realizability_ms']):>9} ms  strategy "
-              f"{fmt(ours['strategy_ms']):>9} ms | omega {fmt(om.get('realizability_ms')):>9} ms  "
-              f"{fmt(om.get('strategy_ms')):>9} ms", flush=True)
+              f"{fmt(ours['strategy_ms']):>9} ms | {omega_text}", flush=True)
 
     robots: list[tuple[str, int, str | None]] = []
     compiled = compiled_robot_spec()

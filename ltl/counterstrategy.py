@@ -19,7 +19,7 @@ explains in words which guarantees fail and how.
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Mapping
 
 from .encoding import BDDNode, and_exists, restrict
@@ -53,7 +53,6 @@ class Counterstrategy:
     loop_start: int | None = None
     goal: str | None = None
     blocked: tuple[str, ...] = ()
-    env_goals: tuple[str, ...] = field(default=())
 
     def explain(self) -> str:
         """The run in words, one line per step, and what it shows."""

@@ -58,16 +58,6 @@ class ControllerFormatError(LtlError):
         super().__init__(f"{source}: {reason}" if source else reason)
 
 
-class UnrealizableSpec(LtlError):
-    """The guarantees cannot all be met; ``core`` names a minimal conflicting set."""
-
-    exit_code = EXIT_UNREALIZABLE
-
-    def __init__(self, message: str, core: Sequence[str] = ()):
-        super().__init__(message)
-        self.core = list(core)
-
-
 class EnvironmentViolation(LtlError):
     """A controller was stepped with inputs that break the environment assumptions.
 

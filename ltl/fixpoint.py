@@ -27,10 +27,9 @@ Speed-ups over the textbook loop (each measured in ``bench/results``):
   by monotonicity every iterate of the new pass lies below the old one, and the greatest
   fixpoint below the old value is the one wanted (Browne, Clarke, Jha, Long, Marrero,
   "An improved algorithm for the evaluation of fixpoint expressions", TCS 178, 1997);
-- variables start in a static FORCE order (:func:`ltl.encoding.force_order`); dynamic
-  reordering (CUDD group sifting, 5% growth allowed) runs while the BDDs are built and,
-  if a fixpoint step is slow on that order, for one pass of the fixpoint (see
-  :func:`solve`);
+- the variable order (:func:`ltl.encoding.choose_order`) is refined by CUDD's group
+  sifting while the BDDs are built; during the fixpoint sifting runs for one pass at
+  most (see the ``reorder`` policies of :func:`solve`);
 - the initial condition is checked against every partial ``z``: ``z`` only shrinks, so
   once no initial state wins, the spec is unrealizable and the solver stops early
   (most candidates tried by the core search stop this way).

@@ -59,6 +59,21 @@ class Strategy:
     def num_goals(self) -> int:
         return len(self.entries)
 
+    def relation(self, j: int) -> BDDNode:
+        """``S_j`` as one BDD over current and next bits (for export or inspection; the
+        controllers never need it): each (state, next input) takes the moves of the first
+        entry that has one."""
+        bdd = self.bdd
+        covered = bdd.false
+        rel = bdd.false
+        for moves, aim in self.entries[j]:
+            new = moves & ~covered
+            if new == bdd.false:
+                continue
+            rel |= new & aim
+            covered |= new
+        return rel & self.game.sys_trans
+
     # ------------------------------------------------------------ determinisation
     def _prefer(self, rel: BDDNode, bits: Sequence[str], current: Mapping[str, bool] | None) -> BDDNode:
         """``rel`` made a function of everything but ``bits``: each bit in order keeps its

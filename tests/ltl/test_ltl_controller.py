@@ -206,3 +206,39 @@ def test_explicit_machine_is_deterministic_and_reachable_only(arm):
                 seen.add(s)
                 todo.append(s)
     assert seen == set(range(ctrl.num_states))
+
+
+def test_strategy_relation_contains_every_explicit_move(arm):
+    """S_j as one BDD (for export) allows each move the explicit machine makes."""
+    spec, _ = arm
+    sym = synthesize(spec, explicit_limit=0).controller
+    ctrl = synthesize(spec).controller
+    strategy = sym.strategy
+    enc = strategy.enc
+    names = spec.inputs + spec.outputs
+    relations = [strategy.relation(j) for j in range(strategy.num_goals)]
+    for node in ctrl.nodes:
+        cur = enc.state_bits(dict(zip(names, node.values)), names)
+        for s in node.succ:
+            nxt = enc.state_bits(dict(zip(names, ctrl.nodes[s].values)), names, primed=True)
+            assert enc.bdd.let({**cur, **nxt}, relations[node.rank]) == enc.bdd.true
+
+
+def test_variable_order_choice():
+    """FORCE for loosely coupled robot-like specs, slugs' declared order for its benchmarks."""
+    import os
+
+    from ltl.encoding import choose_order
+    from ltl.slugs import load_spec
+    from ltl.spec import Conjunct, Spec, Variable
+    from ltl.formula import parse_formula
+
+    n = 6
+    ins = [Variable(f"sensed{k}") for k in range(n)]
+    outs = [Variable(f"pick{k}") for k in range(n)] + [Variable(f"placed{k}") for k in range(n)]
+    trans = [Conjunct(parse_formula(f"pick{k}' -> sensed{k}' & !placed{k}")) for k in range(n)]
+    trans += [Conjunct(parse_formula(f"placed{k}' <-> placed{k} | pick{k}")) for k in range(n)]
+    assert choose_order(Spec(ins, outs, sys_trans=trans))[0] == "force"
+    bench = os.environ.get("GR1_BENCHMARKS", os.path.normpath(
+        os.path.join(os.path.dirname(__file__), "..", "..", "..", "shared", "benchmarks", "gr1")))
+    assert choose_order(load_spec(os.path.join(bench, "genbuf", "genbuf_5.slugsin")))[0] == "declared"
