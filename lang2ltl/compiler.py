@@ -264,7 +264,10 @@ class _Compiler:
                 continue
             st = f.stack(c)
             self.blockers.update(x for x in st[st.index(c) + 1:] if x not in goal_cubes)
-        self.moving = [c.id for c in w.cubes if c.id in goal_cubes or c.id in self.blockers or c.held_by]
+        # Cubes whose support can change: goal cubes, blockers, held cubes, and arriving cubes that are targets
+        # (their arrival is tracked, so nothing is put on them before they are there).
+        self.moving = [c.id for c in w.cubes if c.id in goal_cubes or c.id in self.blockers or c.held_by
+                       or (c.arrives_at_ms is not None and c.id in targets)]
         # Which arm may pick which cube.
         self.pickers: dict[str, list[str]] = {c: [] for c in self.moving}
         for g in goals:

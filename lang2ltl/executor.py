@@ -4,7 +4,8 @@ The symbolic environment (README, "The symbolic environment") is deterministic
 and fair: every action the controller requests completes at the next step,
 nothing fails, cubes present at the start are there from the first step, and
 arriving cubes are sensed in the order of their ``arrives_at_ms``, one per step
-once no arm has a pending action. The run stops at the first point where every
+once no arm has a pending action (a request not completed yet; a completed
+request the arm still holds is not pending). The run stops at the first point where every
 system goal has been met since the last change of any cube's support and one
 more full round of goals changes nothing, or after 20 steps per cube.
 
@@ -128,7 +129,7 @@ def run_symbolic(compiled: CompiledTask, controller: Controller, max_steps: int 
         idle = True
         for am in model.arms:
             busy = int(val[am.act_var]) != 0
-            idle &= not busy
+            idle &= not busy or bool(val[am.done_var])  # a completed request the arm still holds is not pending
             nxt[am.done_var] = busy
             if am.lost_var:
                 nxt[am.lost_var] = False

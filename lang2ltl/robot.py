@@ -38,8 +38,9 @@ current scene (:mod:`lang2ltl.replan`) and continues with a new controller.
 **When it stops** is decided as in the symbolic executor: every system goal has
 been met since the last change of any cube's support, and one more full round of
 goals changes nothing (:attr:`ClosedLoop.settled`), or 20 controller steps per cube
-have passed (:attr:`ClosedLoop.at_bound`). Waiting for cubes still to arrive is the
-caller's decision (:meth:`ClosedLoop.next_arrival_ms`).
+have passed (:attr:`ClosedLoop.at_bound`). Letting time pass until the next arrival
+(when settled, or when the controller has done nothing for a few steps,
+:attr:`ClosedLoop.waiting`) is the caller's decision (:meth:`ClosedLoop.next_arrival_ms`).
 """
 from __future__ import annotations
 
@@ -63,6 +64,8 @@ DISTURBED_FAILURES = ("place_failed", "object_missing", "grasp_failed", "target_
                       "hand_full", "ik_failed", "planning_failed")
 #: Simulated time to let dropped or knocked cubes come to rest before reading the state [ms].
 SETTLE_MS = 800.0
+#: Controller steps without a request or a change after which the loop waits for the next arrival.
+QUIET_STEPS = 3
 
 
 class SkillFailed(ExecutionFailed):
@@ -188,6 +191,7 @@ class ClosedLoop:
         self.losses_seen: list[dict[str, Any]] = []
         self._met: set[int] = set()
         self._rounds_clean = 0
+        self._quiet = 0                           # consecutive steps with nothing dispatched and nothing changed
         self._state: dict[str, str | None] = {}
 
     # ------------------------------------------------------------------ start
@@ -226,6 +230,11 @@ class ClosedLoop:
     def settled(self) -> bool:
         """Every goal met twice over with no change of support in between, and no request left to carry out."""
         return self._rounds_clean >= 2 and not self._pending()
+
+    @property
+    def waiting(self) -> bool:
+        """The controller has been doing nothing for a few steps: only an outside event (an arrival) can help."""
+        return self._quiet >= QUIET_STEPS and not self._pending()
 
     @property
     def at_bound(self) -> bool:
@@ -294,9 +303,11 @@ class ClosedLoop:
                 self.carried[am.arm] = False
                 self.retries[am.arm] = 0
         new_state = model_state(self.model, self.world, self.val)
+        self._quiet += 1
         if new_state != self._state:
             self._rounds_clean = 0
             self._met = set()
+            self._quiet = 0
         self._state = new_state
         self._met |= {i for i, g in enumerate(self.goals) if evaluate(g, lambda v: self.val[v.name])}
         if self.goals and len(self._met) == len(self.goals) or not self.goals:
@@ -382,6 +393,8 @@ class ClosedLoop:
                 self.sensed += 1
                 inputs[self.model.arrived_var] = self.sensed
         self._controller_step(inputs)
+        if records:
+            self._quiet = 0
         rec = self.steps[-1]
         rec.dispatched = records
         rec.events = [f"{e.kind} {e.object or ''} {e.arm or ''}: {e.detail}".replace("  ", " ") for e in events]

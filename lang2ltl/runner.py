@@ -52,6 +52,7 @@ from .pipeline import DEFAULT_MAX_LOSSES, Outcome, phrase_index, solve_task
 from .replan import GoalKey, Rebased, goal_holds, goal_key, rebase
 from .report import sentence_in_words, spec_size
 from .robot import ActionRecord, ClosedLoop, Diverged, SkillFailed
+from .task import HandoverNeeded
 from .world import TABLE, World
 
 logger = logging.getLogger(__name__)
@@ -132,7 +133,7 @@ class _Stream:
 
     monologue: Any
     texts: list[str] = field(default_factory=list)
-    conflict: str | None = None
+    problem: Exception | str | None = None   # why the robot is waiting: an error, or "unrealizable"
 
 
 class Episode:
@@ -281,8 +282,10 @@ class Episode:
             return self._due(i) if i < len(texts) else None
 
         self._drive(take_input)
-        if stream.conflict is not None:
+        if stream.problem == "unrealizable":
             self._raise_conflict(stream)
+        if isinstance(stream.problem, Exception):
+            raise stream.problem
         self._predict_whole(stream)
 
     def _feed(self, stream: _Stream, i: int) -> None:
@@ -301,27 +304,37 @@ class Episode:
         self.sentences[i]["ground_ms"] = round(ground_ms, 1)
         if mono.context.instructions != before:
             phrases = phrase_index(mono.groundings())
-            task = build_task(self.world, mono.context.instructions, phrases, dict(enumerate(mono.texts)))
-            self.task_full = task
             why = f"sentence {i + 1}"
-            outcome = self._rebased_outcome(why)
-            if outcome.realizable is False:
-                from .pipeline import evaluate
-                so_far = evaluate(self.world, mono.roots, mono.texts, phrases, max_losses=self.options.max_losses,
-                                  check=False, execute=False, find_core=False)
-                if so_far.realizable is False:
-                    stream.conflict = why
-                    self.observer.note(f"sentences so far cannot all be done; the robot waits for more input")
-                    self.loop = None
-                else:
-                    raise ExecutionFailed(f"after {why}, the task cannot be carried out from the scene as it is "
-                                          "now (executed actions are not undone)")
+            try:
+                self.task_full = build_task(self.world, mono.context.instructions, phrases, dict(enumerate(mono.texts)))
+            except (BadInput, HandoverNeeded) as exc:
+                # The task so far cannot be done (a missing object, a handover); a later sentence may withdraw it.
+                self._hold(stream, exc, f"after {why}: {exc}")
             else:
-                stream.conflict = None
-                self._require_check(outcome)
-                self._start_loop(outcome, why)
+                outcome = self._rebased_outcome(why)
+                if outcome.realizable is not False:
+                    stream.problem = None
+                    self._require_check(outcome)
+                    self._start_loop(outcome, why)
+                else:
+                    from .pipeline import evaluate
+                    so_far = evaluate(self.world, mono.roots, mono.texts, phrases,
+                                      max_losses=self.options.max_losses, check=False, execute=False,
+                                      find_core=False)
+                    if so_far.realizable is not False:
+                        raise ExecutionFailed(f"after {why}, the task cannot be carried out from the scene as it "
+                                              "is now (executed actions are not undone)")
+                    self._hold(stream, "unrealizable", "the sentences so far cannot all be done")
         self.clock_ms += (time.perf_counter() - t) * 1000
         self.sentences[i]["processed_ms"] = round(self.clock_ms, 1)
+
+    def _hold(self, stream: _Stream, problem: Exception | str, words: str) -> None:
+        """Stop the robot until a later sentence makes the task doable again; at the end, ``problem`` is the verdict."""
+        stream.problem = problem
+        if self.loop is not None:
+            self.achieved |= achieved_keys(self.loop)
+        self.loop = None
+        self.observer.note(f"{words}; the robot waits for more input")
 
     def _raise_conflict(self, stream: _Stream) -> None:
         from .pipeline import evaluate
@@ -444,10 +457,10 @@ class Episode:
             next_due = take_input()
             loop = self.loop
             if loop is not None and not loop.at_bound and self.sim.time_ms < self.options.max_sim_ms:
-                if not loop.settled or loop.unsensed():
+                arrival = loop.next_arrival_ms()
+                if loop.unsensed() or not (loop.settled or (loop.waiting and arrival is not None)):
                     self._step(loop)
                     continue
-                arrival = loop.next_arrival_ms()
                 if arrival is not None and arrival <= self.options.max_sim_ms:
                     wait = arrival - self.sim.time_ms + 50.0
                     if next_due is not None:
@@ -493,6 +506,9 @@ class Episode:
             arrived += 1
         predicted = run_symbolic(self.whole.compiled, self.whole.controller, arrivals=arrived)
         expected = dict(predicted.final_state)
+        for cube in state:  # an arriving cube no goal moves is not tracked by the spec: it stays where it arrives
+            if cube not in expected and self.world.get(cube).arrives_at_ms is not None and cube not in model.arrivals:
+                expected[cube] = TABLE
         for cube, support in self.adjust.items():
             expected[cube] = support
         expected = {c: s for c, s in expected.items() if c in state}

@@ -27,3 +27,17 @@ def test_whenever_instruction_handles_an_arrival_and_is_judged_on_the_cubes_that
     assert rep["final_state"] == {"r1": "left_bin", "r2": "lost"} and rep["not_arrived"] == ["r2"]
     assert rep["judgement"]["ok"] and rep["judgement"]["compared"] == ["r1"]
     assert rep["prediction"]["arrivals_used"] == 1
+
+
+def test_a_target_that_arrives_later_is_waited_for(tmp_path, capsys):
+    world = {"objects": [
+        {"id": "r1", "type": "cube", "color": "red", "position": [0.02, 0.28, 0.02]},
+        {"id": "b1", "type": "cube", "color": "blue", "position": [-0.10, 0.18, 0.02], "arrives_at_ms": 20000},
+    ]}
+    code, out, err, rep, _ = run(tmp_path, capsys, "Put the red cube on the blue cube.", "--no-video", world=world)
+    assert code == 0, err
+    assert roots(rep) == [["place(object=r1, region=on(b1))"]]
+    # The spec tracks b1's arrival, so nothing is put on it before it is there; the loop idles until it comes.
+    place = next(a for a in rep["actions"] if a["action"]["action"] == "place_on")
+    assert place["ok"] and place["started_ms"] >= 20000.0
+    assert rep["final_state"] == {"r1": "b1", "b1": "table"} and rep["judgement"]["ok"]

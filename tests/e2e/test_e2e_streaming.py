@@ -51,3 +51,15 @@ def test_cancelling_after_the_goal_was_achieved_does_not_undo_it(tmp_path, capsy
     assert rep["prediction"]["final_state"]["r1"] == "table"
     assert rep["judgement"]["adjusted"] == {"r1": "left_bin"} and rep["judgement"]["ok"]
     assert "not undone" in out
+
+
+def test_a_missing_object_mid_stream_waits_for_a_later_sentence_to_withdraw_it(tmp_path, capsys):
+    text = "Put the purple cube in the left bin. Never mind. Put the red cube in the left bin."
+    code, out, err, rep, _ = run(tmp_path, capsys, text, "--no-video", "--stream")
+    assert code == 0, err
+    assert roots(rep) == [["place(object=missing(colour=purple, type=cube), region=in(left_bin))"], ["cancel"],
+                          ["place(object=r1, region=in(left_bin))"]]
+    assert "there is no purple cube in the world" in out and "the robot waits for more input" in out
+    assert rep["input"]["streaming_first_motion_ms"] > 6000.0       # nothing to do before sentence 3
+    assert actions(rep) == [("pick", "r1", True), ("place_in", "r1", True)]
+    assert rep["final_state"] == {"r1": "left_bin", "b1": "table"} and rep["judgement"]["ok"]
