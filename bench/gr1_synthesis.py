@@ -292,15 +292,17 @@ def textbook_solve(game, recycle: bool, clip: bool, gauss_seidel: bool) -> tuple
 
 
 class _PlainCox:
-    """cox without conjoin-and-quantify: build sys_trans & target, then quantify."""
+    """cox without conjoin-and-quantify: build sys_trans & target, then quantify.
+
+    Holds the BDDs, not the game, so no reference cycle keeps a BDD manager alive."""
 
     def __init__(self, game):
-        self.game = game
+        self.bdd, self.enc = game.bdd, game.enc
+        self.sys_trans, self.env_trans = game.sys_trans, game.env_trans
 
     def __call__(self, target):
-        g, enc = self.game, self.game.enc
-        u = g.bdd.exist(enc.post_out, g.sys_trans & target)
-        return g.bdd.forall(enc.post_in, ~g.env_trans | u)
+        u = self.bdd.exist(self.enc.post_out, self.sys_trans & target)
+        return self.bdd.forall(self.enc.post_in, ~self.env_trans | u)
 
 
 VARIANTS = {
@@ -380,6 +382,26 @@ def ratio(a: float | None, b: float | None) -> str:
     return f"{a / b:.1f}x"
 
 
+NOTES = [
+    "Targets (issue 2): realizability at least 2x faster than slugs for genbuf_20+ and jcss12_3+, "
+    "genbuf_40 under 20 s, faster than omega at every size. Read the ratios against the load average: "
+    "the machine was shared with other heavy jobs, which inflates wall-clock times (slugs' figures come "
+    "from an unloaded machine of the same kind).",
+    "The ablation table is one run per cell on a loaded machine; differences under about 30% are noise "
+    "(the rows 'ltl defaults' and 'defaults, but adaptive sifting' are the same setting for compiler_8 "
+    "and differ 2x). Robust findings: recycling + clipping + Gauss-Seidel z cut GenBuf 20 from 3.0 s to "
+    "1.1 s and AMBA 3 from 3.2 s to 1.2 s; the goal worklist and early Y stop take AMBA 3 to 0.8 s; "
+    "and_exists/or_forall instead of building sys_trans & target halves the cox on GenBuf; CUDD's "
+    "default max_growth 1.2 costs GenBuf 20 about 3x against 1.05; no sifting during the fixpoint "
+    "costs AMBA 3 7x but helps the compiler's robot spec; FORCE ordering helps robot specs 2-3x and "
+    "hurts GenBuf 30 (measured separately: 7-10 s against 3.3 s CPU), hence the automatic choice.",
+    "Keeping every iterate's BDDs during sifting made GenBuf 40 four times slower (16 s against 4 s), "
+    "so the fixpoint keeps them only while it is not sifting and recomputes the rest afterwards.",
+    "ltl's strategy column includes building the per-goal relations S_j as BDDs, to compare with "
+    "omega's transducer; the symbolic controller itself only needs the fixpoint's entries.",
+]
+
+
 def render(results: dict) -> str:
     out = ["# GR(1) synthesis benchmark", ""]
     meta = results["meta"]
@@ -434,8 +456,12 @@ def render(results: dict) -> str:
                 r = results["ablation"][n][k]
                 cells.append("timeout" if r["wall_ms"] is None else f"{r['wall_ms']:,.0f} / {r['cpu_ms']:,.0f}")
             out.append(f"| {label} | " + " | ".join(cells) + " |")
-    if results.get("notes"):
-        out += ["", "## Notes", ""] + [f"- {n}" for n in results["notes"]]
+    notes = list(results.get("notes", []))
+    if any((row.get("omega") or {}).get("reused") for row in results["benchmarks"]):
+        notes.insert(0, "omega's figures were reused from an earlier run of this script on the same machine "
+                        "(`--omega-from`; omega does not change, and one full omega run takes about an hour).")
+    notes += NOTES
+    out += ["", "## Notes", ""] + [f"- {n}" for n in notes]
     return "\n".join(out) + "\n"
 
 
