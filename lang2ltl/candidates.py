@@ -888,6 +888,8 @@ class Admissible:
     colours: frozenset[str] | None = None
     types: frozenset[str] | None = None
     kinds: frozenset[str] | None = None
+    #: The first pass's probability that the subtree holds an instruction (its most likely instruction kind).
+    instruction: float | None = None
 
     def allows_colour(self, colour: str | None) -> bool:
         return self.colours is None or colour is None or colour in self.colours
@@ -906,8 +908,12 @@ class Admissible:
 RULE_FAMILIES = {
     "colour": tuple(f"oc={c}" for c in COLOURS),
     "type": ("ot=cube", "ot=bin"),
-    "kind": tuple(f"k={k}" for k in _ACTIONS + _WRAPPERS + ("until", "sequence") + _REF_RELATIONS),
+    "kind": tuple(f"k={k}" for k in _ACTIONS + _WRAPPERS + ("until", "sequence", "correct", "cancel")
+                  + _REF_RELATIONS),
 }
+#: Kinds that make a sentence root say something to do: the first pass's belief in them tells the
+#: root's cardinality factor how likely "nothing to do" is.
+INSTRUCTION_KINDS = frozenset(f"k={k}" for k in _ACTIONS + _WRAPPERS + ("until", "sequence", "correct", "cancel"))
 
 
 def rule_symbols(sym: Symbol, world: World) -> set[str]:

@@ -30,7 +30,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from .candidates import RULE_FAMILIES, Admissible, Candidate, Generator, PhraseLexicon, Source, WorldFeatures
+from .candidates import INSTRUCTION_KINDS, RULE_FAMILIES, Admissible, Candidate, Generator, PhraseLexicon, Source, WorldFeatures
 from .discourse import Context, advance
 from .features import PhraseView, phrase_views
 from .groundings import Groundings, PhraseGrounding, SentenceGroundings
@@ -68,6 +68,19 @@ class SentenceResult:
     logp: float
     factor_evaluations: int
     ground_ms: float
+
+
+def with_instruction_belief(log_count: np.ndarray, p_instruction: float) -> np.ndarray:
+    """The root's cardinality factor times the first pass's belief that the sentence says something
+    to do: a product of two experts on "nothing to do", renormalized. The count factor sees only
+    words ("would you be so kind as to ..." has the head of "that's all"); the first pass has
+    weighed every word of the sentence for which instruction kinds it uses."""
+    p = min(max(p_instruction, 1e-3), 1 - 1e-3)
+    out = np.array(log_count, dtype=float)
+    out[0] += math.log(1 - p)
+    out[1:] += math.log(p)
+    m = out.max()
+    return out - (m + math.log(np.exp(out - m).sum()))
 
 
 def kbest_assignments(logits: np.ndarray, k: int, log_count: np.ndarray | None = None
@@ -180,6 +193,8 @@ class Grounder:
             log_count = self.model.count_logprobs(ling_ids) if self.model.count_W is not None else None
             plex = PhraseLexicon(view.content_words, self.model.anchors, self.lexicon, self._lex_cache)
             adm = self.admissible(view, ling_ids, plex) if self.hierarchical else None
+            if log_count is not None and adm is not None and adm.instruction is not None and p.parent is None:
+                log_count = with_instruction_belief(log_count, adm.instruction)
             out: list[Hyp] = []
             for combo_logp, combo in combos:
                 merged = {}
@@ -204,14 +219,17 @@ class Grounder:
     def admissible(self, view: PhraseView, ling_ids: np.ndarray, plex: PhraseLexicon) -> Admissible:
         """First HDCG pass: which colours, types and kinds this phrase's subtree can use."""
         fams = {}
+        instruction = None
         for fam, rules in RULE_FAMILIES.items():
             feats = [[f"rule={r}", f"rulefam={fam}"] + plex.features(r) for r in rules]
             z = self.model.rule_logits(ling_ids, feats)
             p = 1 / (1 + np.exp(-z))
+            if fam == "kind" and p.size:
+                instruction = float(max(pr for r, pr in zip(rules, p) if r in INSTRUCTION_KINDS))
             if p.size and p.max() >= RULE_CONFIDENT:
                 fams[fam] = frozenset(r.split("=", 1)[1] for r, pr in zip(rules, p) if pr >= RULE_ADMIT)
         return Admissible(fams.get("colour"), fams.get("type"),
-                          None if "kind" not in fams else fams["kind"] | _ALWAYS_KINDS)
+                          None if "kind" not in fams else fams["kind"] | _ALWAYS_KINDS, instruction)
 
     # -------------------------------------------------------------- whole monologues
     def ground(self, parse: Parse, world: World) -> tuple[Groundings, list[SentenceResult]]:

@@ -180,6 +180,12 @@ class Dataset:
         n_ph, n_c = self.L.shape[0], Q.shape[0]
         self.P = sp.csr_matrix((np.ones(n_c), (self.phrase, np.arange(n_c))), shape=(n_ph, n_c))
         self.LT = self.L.T.tocsr()
+        # Each nonzero of Q reads one cell (phrase, symbol feature) of L @ W; the gradient sums back into
+        # the distinct cells, a fixed sparsity pattern computed once rather than in every evaluation.
+        n_q = Q.shape[1]
+        self.cell = (self.nz_phrase * n_q + Q.indices).astype(np.int64)
+        cells, self.cell_of_nz = np.unique(self.cell, return_inverse=True)
+        self.cell_rows, self.cell_cols = cells // n_q, cells % n_q
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -191,15 +197,14 @@ def objective(theta: np.ndarray, data: Dataset, l2: float) -> tuple[float, np.nd
     nl, nq = data.shape
     W = theta.reshape(nl, nq)
     M = np.asarray(data.L @ W)                                    # phrases x sym: L @ W once per phrase
-    Q = data.Q
-    z = np.bincount(data.rows, weights=M[data.nz_phrase, Q.indices], minlength=Q.shape[0])
+    z = np.bincount(data.rows, weights=M.ravel().take(data.cell), minlength=data.Q.shape[0])
     s = np.where(data.y > 0, z, -z)
     value = float(np.dot(data.weight, np.logaddexp(0.0, -s))) + 0.5 * l2 * float(np.dot(theta, theta))
     r = data.weight * (0.5 * (1.0 + np.tanh(0.5 * z)) - data.y)  # d(-log-likelihood)/dz
-    # gradient: sum_i r_i L[phrase_i]^T Q_i = L^T (P (diag(r) Q))
-    Qr = sp.csr_matrix((r[data.rows], Q.indices, Q.indptr), shape=Q.shape)
-    G = data.LT @ (data.P @ Qr)
-    grad = np.asarray(G.todense()).ravel() + l2 * theta
+    # gradient: sum_i r_i L[phrase_i]^T Q_i = L^T A, with A[phrase, q] = sum of r over that phrase's candidates
+    a = np.bincount(data.cell_of_nz, weights=r[data.rows], minlength=len(data.cell_rows))
+    A = sp.csr_matrix((a, (data.cell_rows, data.cell_cols)), shape=(data.L.shape[0], nq))
+    grad = np.asarray((data.LT @ A).todense()).ravel() + l2 * theta
     return value, grad
 
 

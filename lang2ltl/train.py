@@ -44,6 +44,10 @@ ALIGN_MIN = 0.5
 L2 = 1.0
 #: A linguistic feature must occur in this many phrases to get weights (a word seen once generalizes nowhere).
 MIN_LING_COUNT = 2
+#: L-BFGS iterations per round. Stopping early regularizes: on dev + lexical holdout, 60 iterations
+#: scored 58.4% sentence exact match against 57.4% for 120 and 58.2% for 300 (to convergence), and
+#: trains in a fraction of the time.
+MAX_ITER = 60
 #: Share of training phrases added again with one word swapped for a lexicon neighbour (simulated unseen words).
 UNSEEN_RATE = 0.25
 
@@ -339,7 +343,7 @@ def to_dataset(ling_lists, cand_lists, label_lists, ling_index, sym_index, negat
     return Dataset(L, Q, np.asarray(phrase_of, dtype=np.int64), np.asarray(y), np.asarray(weight))
 
 
-def train(entries: Sequence, l2: float = L2, max_iter: int = 300, negative_rate: float = NEGATIVE_RATE,
+def train(entries: Sequence, l2: float = L2, max_iter: int = MAX_ITER, negative_rate: float = NEGATIVE_RATE,
           parser: Parser | None = None, lexicon: Lexicon | None | bool = True, families: Sequence[str] = (),
           rounds: int = 2, beam: int = 3, unseen_rate: float = UNSEEN_RATE,
           avoid_words: Iterable[str] | None = None, progress=None) -> Model:

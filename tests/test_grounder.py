@@ -182,8 +182,11 @@ def test_trained_model_cancels_with_never_mind(grounder, parser):
 
 
 def test_trained_model_grounds_a_correction(grounder, parser):
-    roots = _roots(grounder, parser, WORLD, "Put the red cube on the left in the left bin. No wait, on the blue cube.")
+    roots = _roots(grounder, parser, WORLD, "Put the red cube on the left in the left bin. Sorry, I meant on the blue cube.")
     assert roots[1] == ["correct(region=on(b1))"]
+    roots = _roots(grounder, parser, WORLD,
+                   "Put the red cube on the right in the right bin. No wait, put it on the blue cube instead.")
+    assert roots[1] == ["correct(object=r2, region=on(b1))"]
 
 
 PLAN_CASES = [
@@ -245,3 +248,13 @@ def test_train_fits_a_small_corpus_and_the_model_file_round_trips(tmp_path):
     from lang2ltl.evaluate import evaluate_entries
     rep = evaluate_entries(Grounder(back, beam=3), entries, outcomes=False, spacy_segmentation=False)
     assert rep.sentence_accuracy >= 0.7
+
+
+def test_the_first_pass_belief_in_an_instruction_moves_the_roots_count_off_nothing():
+    from lang2ltl.infer import with_instruction_belief
+    words = np.log(np.array([0.8, 0.15, 0.04, 0.01]))   # the words alone: probably "nothing to do"
+    sure = np.exp(with_instruction_belief(words, 0.95))
+    assert abs(sure.sum() - 1) < 1e-9 and sure[0] < 0.2 < sure[1]
+    unsure = np.exp(with_instruction_belief(words, 0.05))
+    assert unsure[0] > np.exp(words[0])                 # agreement makes "nothing" surer still
+    assert np.allclose(sure[1:] / sure[1:].sum(), np.exp(words[1:]) / np.exp(words[1:]).sum())

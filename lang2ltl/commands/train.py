@@ -13,13 +13,13 @@ def add_arguments(p) -> None:
     p.add_argument("--default", action="store_true",
                    help="rebuild the shipped model from the shipped corpus's train and dev splits")
     p.add_argument("--l2", type=float, default=None, help="L2 regularization weight")
-    p.add_argument("--max-iter", type=int, default=400, help="L-BFGS iterations per round")
+    p.add_argument("--max-iter", type=int, default=None, help="L-BFGS iterations per round (default 60)")
     p.add_argument("--rounds", type=int, default=2, choices=(1, 2), help="training rounds (2: on predicted children)")
 
 
 def run(args) -> int:
     from lang2ltl.default_model import DEFAULT_MODEL_PATH, training_entries
-    from lang2ltl.train import L2, train
+    from lang2ltl.train import L2, MAX_ITER, train
 
     if args.default:
         if args.corpus:
@@ -38,7 +38,7 @@ def run(args) -> int:
     if not entries:
         print("lang2ltl train: error: no training entries", file=sys.stderr)
         return 2
-    model = train(entries, l2=L2 if args.l2 is None else args.l2, max_iter=args.max_iter, rounds=args.rounds)
+    model = train(entries, l2=L2 if args.l2 is None else args.l2, max_iter=args.max_iter or MAX_ITER, rounds=args.rounds)
     if args.default:
         model.meta["shipped"] = True
     from pathlib import Path
