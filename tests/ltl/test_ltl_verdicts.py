@@ -55,8 +55,11 @@ def test_semantics_difference_example_differs_under_robotics_init():
 
 @pytest.mark.parametrize("n", range(2, 11))
 def test_genbuf_is_realizable(n):
+    """GenBuf 2-4 get explicit controllers (478, 2062 and 5032 states), checked in full;
+    from 5 on the reachable machine has over 20,000 states, so the controller stays
+    symbolic and is checked along random runs (it keeps sys_trans while env_trans holds)."""
     spec = load_spec(os.path.join(BENCH, "genbuf", f"genbuf_{n}.slugsin"))
-    result = synthesize(spec, explicit_limit=3000 if n <= 3 else 0)
+    result = synthesize(spec, explicit_limit=6000 if n <= 4 else 0)
     assert result.realizable
     if isinstance(result.controller, ExplicitController):
         verdict = check_controller(spec, result.controller)
