@@ -370,10 +370,13 @@ def train(entries: Sequence, l2: float = L2, max_iter: int = MAX_ITER, negative_
     sym_index = {f: i for i, f in enumerate(sorted(sym_index))}
     ds = to_dataset(built.ling, built.cands, built.labels, ling_index, sym_index, negative_rate)
     W, stats = train_weights(ds, l2=l2, max_iter=max_iter, names=(_names(ling_index), _names(sym_index)))
+    t_round1 = time.perf_counter()
     rule_sym = {f: i for i, f in enumerate(sorted({f for cs in built.rule_cands for c in cs for f in c}))}
     rds = to_dataset(built.ling, built.rule_cands, built.rule_labels, ling_index, rule_sym)
     RW, rstats = train_weights(rds, l2=l2, max_iter=max_iter)
     CW = train_counts(ds.L, np.asarray(built.counts), l2=l2)
+    t_rules = time.perf_counter()
+    t_predict = t_rules
     stats2 = None
     if rounds >= 2:
         # Round 2: parents learn from the children groundings the model really predicts, so they can
@@ -382,6 +385,7 @@ def train(entries: Sequence, l2: float = L2, max_iter: int = MAX_ITER, negative_
         from .infer import Grounder
         g = Grounder(first, beam=beam, mode="mdcg", lexicon=lex)
         predicted = [g.ground_sentence(a.sentence, a.world, a.context, a.first).phrases for a in data]
+        t_predict = time.perf_counter()
         b2 = build_examples(data, anchors, lex, rules=False, predicted=predicted, unseen_rate=unseen_rate,
                             avoid=avoid, seed=1)
         if families:
@@ -413,7 +417,11 @@ def train(entries: Sequence, l2: float = L2, max_iter: int = MAX_ITER, negative_
             "dropped_families": list(families), "unseen_rate": unseen_rate, "optimizer": stats, "optimizer_round2": stats2, "rounds": rounds,
             "rule_optimizer": rstats,
             "timings_ms": {"parse": round((t_parse - t0) * 1000, 1), "features": round((t_feats - t_parse) * 1000, 1),
-                           "optimize": round((t1 - t_feats) * 1000, 1), "total": round((t1 - t0) * 1000, 1)},
+                           "optimize": round((t1 - t_feats) * 1000, 1), "total": round((t1 - t0) * 1000, 1),
+                           "round1_ms": round((t_round1 - t_feats) * 1000, 1),
+                           "rules_and_counts_ms": round((t_rules - t_round1) * 1000, 1),
+                           "round2_predict_ms": round((t_predict - t_rules) * 1000, 1),
+                           "round2_ms": round((t1 - t_predict) * 1000, 1)},
             "lexicon": lex is not None}
     logger.info("trained on %d sentences, %d examples in %.1f s", len(data), ds.y.size, t1 - t0)
     return Model(ling_index, sym_index, W, anchors, RW, rule_sym, CW, meta)
