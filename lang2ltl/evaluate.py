@@ -98,11 +98,13 @@ def evaluate_entries(grounder: Grounder, entries: Sequence, parser: Parser | Non
         parse = parser.parse(e.text, [s.span for s in e.sentences])
         groundings, results = grounder.ground(parse, world)
         all_ok = True
+        counted = [held is None or bool(set(_re.findall(r"[a-z]+", e.sentence_text(i).lower())) & held)
+                   for i in range(len(e.sentences))]
         for i, (r, ann) in enumerate(zip(results, e.sentences)):
             gold_root = frozenset(parse_symbol(t, world) for t in ann.root.symbols)
             ok = r.root == gold_root
             all_ok &= ok
-            if held is not None and not (set(_re.findall(r"[a-z]+", e.sentence_text(i).lower())) & held):
+            if not counted[i]:
                 continue
             sent_ok += ok
             task_ok[e.task].append(int(ok))
@@ -126,7 +128,7 @@ def evaluate_entries(grounder: Grounder, entries: Sequence, parser: Parser | Non
             texts = [e.sentence_text(i) for i in range(len(e.sentences))]
             fs_ok += outcome_matches(e, world, [r.root for r in results], texts)
         if spacy_segmentation:
-            spacy_ok += _spacy_segmented(grounder, parser, e, world)
+            spacy_ok += _spacy_segmented(grounder, parser, e, world, counted)
         rep.monologues += 1
         if progress is not None:
             progress()
@@ -144,12 +146,15 @@ def evaluate_entries(grounder: Grounder, entries: Sequence, parser: Parser | Non
     return rep
 
 
-def _spacy_segmented(grounder: Grounder, parser: Parser, entry, world) -> int:
-    """Sentences right when spaCy segments the text itself (a gold sentence must map to one predicted one)."""
+def _spacy_segmented(grounder: Grounder, parser: Parser, entry, world, counted: Sequence[bool]) -> int:
+    """Sentences right when spaCy segments the text itself (a gold sentence must map to one predicted one);
+    only the gold sentences marked in ``counted`` are scored, as for the corpus segmentation."""
     parse = parser.parse(entry.text)
     _, results = grounder.ground(parse, world)
     ok = 0
-    for ann in entry.sentences:
+    for ann, use in zip(entry.sentences, counted):
+        if not use:
+            continue
         gold_root = frozenset(parse_symbol(t, world) for t in ann.root.symbols)
         a0, a1 = ann.span
         match = [r for r in results if r.sentence.span[0] <= a0 + 1 and r.sentence.span[1] >= a1 - 1

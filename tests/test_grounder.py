@@ -236,6 +236,21 @@ def test_shipped_model_clears_the_regression_floor(grounder):
     assert rep0.sentence_accuracy < rep.sentence_accuracy - 0.2
 
 
+def test_lexical_holdout_scores_only_sentences_with_held_out_words_in_both_segmentations(grounder):
+    import re
+    from corpora.format import load_corpus
+    from corpora.splits import load_splits
+    from lang2ltl.evaluate import evaluate_entries
+    splits = load_splits()
+    held = set(splits["lexical_words"])
+    entries = [e for e in load_corpus() if e.id in set(splits["lexical"])][:6]
+    rep = evaluate_entries(grounder, entries, outcomes=False, lexical_words=sorted(held))
+    with_word = sum(bool(set(re.findall(r"[a-z]+", e.sentence_text(i).lower())) & held)
+                    for e in entries for i in range(len(e.sentences)))
+    assert 0 < rep.sentences == with_word < sum(len(e.sentences) for e in entries)
+    assert 0.0 <= rep.sentence_accuracy_spacy <= 1.0 and 0.0 <= rep.sentence_accuracy <= 1.0
+
+
 def test_train_fits_a_small_corpus_and_the_model_file_round_trips(tmp_path):
     from corpora.format import load_corpus
     from lang2ltl.train import train
