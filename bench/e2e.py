@@ -8,8 +8,8 @@ each on its corpus world, with the shipped model and spaCy's own sentence segmen
 (as ``lang2ltl run`` sees a text). For every entry:
 
 - **grounding success**: the model's groundings, compiled, synthesized and run by the
-  symbolic executor, give the corpus's expected outcome (final state, conflicting
-  sentences, or missing object) -- no simulator;
+  symbolic executor, give the corpus's expected outcome (the whole final state,
+  conflicting sentences, or missing object) -- no simulator;
 - **sim success**: the corpus's *labelled* groundings, run in the loop on the simulated
   Baxter (``lang2ltl run`` with a grounder that returns the labels), end in the expected
   final state with the task checks passing. Only entries that expect a final state;
@@ -60,6 +60,27 @@ class LabelGrounder:
         return Groundings(parse.text, sents), [SimpleNamespace(root=r) for r in self.roots]
 
 
+def grounding_ok(entry, world, roots, texts) -> bool:
+    """The model's groundings give the expected outcome symbolically. Stricter than
+    ``lang2ltl.evaluate.outcome_matches`` on final states: every cube of the expectation is compared,
+    and an arriving cube that no goal moves counts as staying on the table where it arrives."""
+    from lang2ltl.errors import Lang2LtlError
+    from lang2ltl.pipeline import evaluate
+    if entry.expected.final_state is None:
+        return bool(outcome_matches(entry, world, roots, texts))
+    try:
+        out = evaluate(world, roots, texts, None, check=False, find_core=False)
+    except Lang2LtlError:
+        return False
+    if not out.realizable or out.run is None:
+        return False
+    got = dict(out.run.final_state)
+    for c in world.cubes:
+        if c.id not in got and c.arrives_at_ms is not None:
+            got[c.id] = "table"
+    return got == dict(entry.expected.final_state)
+
+
 def select(per_task: int) -> list:
     ids = [line.strip() for line in (ROOT / "corpora/splits/test.txt").read_text().splitlines() if line.strip()]
     entries = {e.id: e for e in load_corpus()}
@@ -104,10 +125,11 @@ def run_entry(entry, grounder, parser, seed: int) -> dict[str, Any]:
     world = entry.world()
     parse = parser.parse(entry.text)
     _, results = grounder.ground(parse, world)
-    grounding_ok = outcome_matches(entry, world, [r.root for r in results], [s.text for s in parse.sentences])
+    roots, texts = [r.root for r in results], [s.text for s in parse.sentences]
     row: dict[str, Any] = {"id": entry.id, "task": entry.task, "world": entry.world_id,
                            "sentences": len(parse.sentences), "expects": entry.expected.kind,
-                           "grounding_ok": bool(grounding_ok)}
+                           "grounding_ok": grounding_ok(entry, world, roots, texts),
+                           "groundings": [sorted(map(str, r)) for r in roots]}
     if entry.expected.final_state is not None:
         spans = [s.span for s in entry.sentences]
         row["sim"] = episode(entry, world, False, LabelGrounder(entry, world), parser, seed, spans)
@@ -138,9 +160,10 @@ def summarize(rows: list[dict]) -> dict[str, Any]:
             "e2e_stream_success": rate(sel, lambda r: int(r["stream"]["ok"])),
             "product_grounding_sim": round(g * s, 4) if g is not None and s is not None else None,
             "first_motion_whole_text_ms": _stats(fm_whole), "first_motion_stream_ms": _stats(fm_stream),
-            "wall_whole_text_ms": _stats([r["whole_text"]["wall_ms"] for r in sel]),
-            "wall_stream_ms": _stats([r["stream"]["wall_ms"] for r in sel]),
-            "sim_whole_text_ms": _stats([r["whole_text"]["sim_ms"] for r in sel if r["whole_text"]["sim_ms"]]),
+            # Wall and simulated time of the episodes in which the robot moved.
+            "wall_whole_text_ms": _stats([r["whole_text"]["wall_ms"] for r in sel if r["whole_text"]["actions"]]),
+            "wall_stream_ms": _stats([r["stream"]["wall_ms"] for r in sel if r["stream"]["actions"]]),
+            "sim_whole_text_ms": _stats([r["whole_text"]["sim_ms"] for r in sel if r["whole_text"]["actions"]]),
         }
     return out
 
@@ -163,17 +186,20 @@ def markdown(summary: dict, rows: list[dict], meta: dict) -> str:
     lines = ["# End-to-end benchmark (`bench/e2e.py`)", "",
              f"{meta['entries']} test-split monologues ({meta['per_task']} per task, first by id), their corpus "
              f"worlds, the shipped model, no video. Input paced one sentence every {meta['pace_ms'] / 1000:.0f} s; "
-             f"machine: {meta['machine']}; total {meta['total_s'] / 60:.1f} min.", "",
+             f"machine: {meta['machine']}; total {meta['total_s'] / 60:.1f} min; code {meta['commit']}, model "
+             f"sha256 {meta['model_sha256']}.", "",
              "| task | entries | grounding | sim (labels) | grounding x sim | e2e (whole text) | e2e (streaming) "
              "| first motion, whole text [s] | first motion, streaming [s] | wall / episode, whole text [s] "
-             "| wall / episode, streaming [s] |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "| wall / episode, streaming [s] | simulated / episode [s] |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, s in summary.items():
         lines.append(f"| {name} | {s['entries']} | {pct(s['grounding_success'])} | {pct(s['sim_success'])} | "
                      f"{pct(s['product_grounding_sim'])} | {pct(s['e2e_success'])} | {pct(s['e2e_stream_success'])} | "
                      f"{sec(s['first_motion_whole_text_ms'])} | {sec(s['first_motion_stream_ms'])} | "
-                     f"{sec(s['wall_whole_text_ms'])} | {sec(s['wall_stream_ms'])} |")
-    lines += ["", "Times are medians. Grounding: the model's groundings give the corpus's expected outcome "
+                     f"{sec(s['wall_whole_text_ms'])} | {sec(s['wall_stream_ms'])} | "
+                     f"{sec(s['sim_whole_text_ms'])} |")
+    lines += ["", "Times are medians; first motion over the episodes in which the robot moved, wall and simulated "
+              "time per episode likewise (wall includes scene set-up, grounding and synthesis). Grounding: the model's groundings give the corpus's expected outcome "
               "symbolically. Sim: the labelled groundings run in the loop reach the expected final state "
               "(entries that expect one). e2e: `lang2ltl run` on the text ends as the corpus expects (final state "
               "and aligned stacks, or exit 3 with the expected sentences, or exit 2 for a missing object).", "",
@@ -209,7 +235,14 @@ def main(argv=None) -> int:
     entries = select(args.per_task)
     rows = []
     t0 = time.perf_counter()
+    import hashlib
+    import subprocess
+    from lang2ltl.default_model import DEFAULT_MODEL_PATH
+    commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True,
+                            text=True).stdout.strip()
     meta = {"per_task": args.per_task, "entries": len(entries), "seed": args.seed, "pace_ms": 2000.0,
+            "commit": commit, "model_sha256": hashlib.sha256(DEFAULT_MODEL_PATH.read_bytes()).hexdigest()[:12],
+            "ids": [e.id for e in entries],
             "machine": f"{platform.machine()}, {platform.python_version()}, {__import__('os').cpu_count()} cores"}
     for k, e in enumerate(entries):
         row = run_entry(e, grounder, parser, args.seed)

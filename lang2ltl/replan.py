@@ -17,8 +17,10 @@ as in the symbolic prediction); only the starting state changes, and:
   withdrawn (``never mind``) or replaced (``no wait, the right bin``) leaves its
   cube where it is. Goals on that cube from the same instruction (the corrected
   version) are dropped; an instruction from a later sentence still applies;
-* a held cube with no goal left (its instruction was withdrawn mid-way) is put
-  down on the table by the contracts' ``place_on_table`` rule;
+* a held cube with no goal left (its instruction was withdrawn mid-way, or it was
+  being cleared off a cube) is put back where it started when that is still free
+  (a bin, or a clear cube no goal moves or builds on), otherwise on the table by
+  the contracts' ``place_on_table`` rule;
 * a goal on a cube that is lost (off the table) cannot be met: :class:`GoalLost`
   (exit 4).
 
@@ -59,7 +61,7 @@ class Rebased:
     task: Task
     dropped: list[str] = field(default_factory=list)     # plain words, one per dropped goal
     frozen: dict[str, str] = field(default_factory=dict)   # cube -> where it stays (achieved, then withdrawn)
-    put_down: list[str] = field(default_factory=list)      # held cubes put on the table (goal withdrawn)
+    put_down: dict[str, str] = field(default_factory=dict)  # held cube -> where it is put (goal withdrawn)
 
 
 def rebase(task: Task, scene: World, achieved: Iterable[GoalKey]) -> Rebased:
@@ -106,16 +108,35 @@ def rebase(task: Task, scene: World, achieved: Iterable[GoalKey]) -> Rebased:
                            f"'{c.cube} reaches {c.target}' can never come true")
     goals = [replace(g, after=tuple(a for a in g.after if a not in dropped_ids)) for g in keep]
     with_goal = {g.cube for g in goals}
+    involved = with_goal | {g.target for g in goals if g.target}
     for c in scene.cubes:
         if c.held_by and c.id not in with_goal:
-            goals.append(Goal(f"down_{c.id}", "place", c.id, TABLE, c.held_by,
+            back = _put_back_target(c.id, task.world, scene, involved)
+            goals.append(Goal(f"down_{c.id}", "place", c.id, back, c.held_by,
                               f"[put down] {c.id}: its instruction was withdrawn while the {c.held_by} arm held it",
                               ()))
-            out.put_down.append(c.id)
+            out.put_down[c.id] = back
     notes = tuple(task.notes) + tuple(out.dropped) + tuple(
-        f"[put down] {c}: held when its instruction was withdrawn; it goes back on the table" for c in out.put_down)
+        f"[put down] {c}: held when its instruction was withdrawn; it goes back {_where(w, scene)}"
+        for c, w in out.put_down.items())
     out.task = Task(scene, tuple(goals), task.rules, task.conditions, notes, dict(task.sentences))
     return out
+
+
+def _put_back_target(cube: str, start: World, scene: World, involved: set[str]) -> str:
+    """Where a held cube with no goal goes: back where it started if that is still free (a bin, or a cube that
+    is on the scene, not held, clear, and not one a goal moves or builds on), otherwise the table."""
+    if cube not in start:
+        return TABLE
+    support = start.get(cube).on
+    if support == TABLE or support not in scene or support in involved:
+        return TABLE
+    obj = scene.get(support)
+    if obj.is_bin:
+        return support
+    if obj.held_by or obj.arrives_at_ms is not None or any(c.on == support for c in scene.cubes):
+        return TABLE
+    return support
 
 
 def _where(support: str, world: World) -> str:

@@ -222,11 +222,6 @@ class ClosedLoop:
         return 0 if am is None else int(self.val[am.act_var])
 
     @property
-    def idle(self) -> bool:
-        """No arm has a request."""
-        return all(self.act(am.arm) == 0 for am in self.model.arms)
-
-    @property
     def settled(self) -> bool:
         """Every goal met twice over with no change of support in between, and no request left to carry out."""
         return self._rounds_clean >= 2 and not self._pending()

@@ -370,8 +370,8 @@ class Episode:
         kept = [f"{c} stays {_words(w, self.world)}: that goal was achieved before it was withdrawn (executed "
                 "actions are not undone)" for c, w in rebased.frozen.items() if self.adjust_seen.get(c) != w]
         self.adjust_seen.update(rebased.frozen)
-        for line in kept + rebased.dropped + [f"{c}: put down (its instruction was withdrawn while it was held)"
-                                              for c in rebased.put_down]:
+        for line in kept + rebased.dropped + [f"{c}: put back {_words(w, self.world)} (its instruction was "
+                                              "withdrawn while it was held)" for c, w in rebased.put_down.items()]:
             self.observer.note(line)
         self._record_controller(out, why, canonical=False, rebased=rebased)
         self.observer.plan(out, why)
@@ -380,8 +380,8 @@ class Episode:
     def _track_adjustments(self, rebased: Rebased) -> None:
         for cube, support in rebased.frozen.items():
             self.adjust[cube] = support
-        for cube in rebased.put_down:
-            self.adjust[cube] = TABLE
+        for cube, where in rebased.put_down.items():
+            self.adjust[cube] = where
         for g in rebased.task.goals:
             if g.sentences and g.cube in self.adjust and g.cube not in rebased.frozen:
                 self.adjust.pop(g.cube, None)
@@ -540,7 +540,7 @@ class Episode:
         if rebased is not None:
             entry["dropped"] = list(rebased.dropped)
             entry["kept_where_they_are"] = dict(rebased.frozen)
-            entry["put_down"] = list(rebased.put_down)
+            entry["put_down"] = dict(rebased.put_down)
         if self.run_dir is not None and out.compiled is not None:
             if canonical:
                 names = ("spec.structuredslugs", "controller.json", "controller.dot")

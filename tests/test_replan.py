@@ -64,11 +64,22 @@ def test_a_held_cube_whose_instruction_was_withdrawn_is_put_down():
     task = _task(["place(object=r1, region=in(left_bin))"], ["cancel"])
     held = {"position": [-0.12, 0.32, 0.2], "held_by": "left"}
     out = rebase(task, _scene(r1=held), achieved=set())
-    assert out.put_down == ["r1"]
+    assert out.put_down == {"r1": "table"}
     (goal,) = out.task.goals
     assert (goal.cube, goal.target, goal.arm) == ("r1", "table", "left")
     solved = solve_task(out.task)
     assert solved.realizable and solved.run.final_state["r1"] == "table"
+
+
+def test_a_held_cube_whose_instruction_was_withdrawn_goes_back_onto_the_cube_it_came_from():
+    world = parse_world({"objects": OBJECTS[1:] + [dict(OBJECTS[0], position=[-0.05, 0.25, 0.06], on="b1")]})
+    syms = [frozenset([parse_symbol("pick(object=r1)", world)]), frozenset([parse_symbol("cancel", world)])]
+    task = build_task(world, instructions_of(syms, ["pick up the red cube", "never mind"]))
+    held = dict(OBJECTS[0], position=[-0.12, 0.32, 0.2], held_by="left")
+    out = rebase(task, parse_world({"objects": OBJECTS[1:] + [held]}), achieved={("hold", "r1", None, 0)})
+    assert out.put_down == {"r1": "b1"}
+    solved = solve_task(out.task)
+    assert solved.realizable and solved.run.final_state["r1"] == "b1"
 
 
 def test_a_passed_through_goal_that_was_achieved_is_dropped_with_its_ordering():

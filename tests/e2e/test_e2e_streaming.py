@@ -34,7 +34,7 @@ def test_cancelling_while_the_cube_is_held_puts_it_down(tmp_path, capsys):
     assert roots(rep) == [["place(object=r1, region=in(left_bin))"], ["cancel"]]
     # Sentence 2 arrives while r1 is being picked; the rebuilt spec puts the held cube back down.
     assert actions(rep) == [("pick", "r1", True), ("place_on_table", "r1", True)]
-    assert rep["controllers"][1]["put_down"] == ["r1"]
+    assert rep["controllers"][1]["put_down"] == {"r1": "table"}
     assert rep["final_state"] == {"r1": "table", "b1": "table"}
     assert rep["prediction"]["final_state"]["r1"] == "table" and rep["judgement"]["ok"]
 
