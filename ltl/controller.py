@@ -494,7 +494,8 @@ def explicit_from_strategy(strategy: Any, limit: int, semantics: str) -> Explici
     while head < len(order):
         state, j = order[head]
         row = succ[head]
-        for nxt in strategy.moves(state, j):
+        listed = strategy.explicit_moves(state, j)
+        for nxt in strategy.moves(state, j) if listed is None else listed:
             row.append(visit(nxt))
         head += 1
     nodes = []

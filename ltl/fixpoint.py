@@ -99,7 +99,7 @@ SLOW_TOTAL_S = 0.03
 
 
 def solve(game: Game, record: bool = True, early_stop: bool = True,
-          reorder: str | None = "adaptive") -> Solution:
+          reorder: str | None = "adaptive", first_cap: int | None = None) -> Solution:
     """The winning region of ``game`` and, if ``record``, the iterates of its last pass.
 
     The outer fixpoint is a worklist over the goals: goal ``j`` is recomputed only if
@@ -115,6 +115,17 @@ def solve(game: Game, record: bool = True, early_stop: bool = True,
     order) it sifts once and continues as ``"first-pass"``. Small robot specs never
     switch (their slowest step takes about 13 ms, their typical one 0.5 ms); the AMBA
     specs switch within a few dozen steps. None leaves the manager's setting alone.
+
+    ``first_cap`` (None: off) bounds the ``nu X`` loops of each goal's *first* round to
+    that many ``cox`` steps. A loop cut short ends on an iterate above its greatest
+    fixpoint, so that round's ``y`` and ``z`` are supersets of the exact ones and still
+    contain ``W`` (the early stop stays sound); the goal is then computed again, exactly,
+    starting from those iterates. The last round of every goal is exact, with the final
+    ``z``, so the winning set and the recorded iterates are the same BDDs as without the
+    cap. It saves the step that would confirm each first-round ``x`` (the robot specs'
+    first-round loops converge after two steps and need a third to confirm, while the
+    exact round after them needs one), at the risk of one more round when an early
+    ``z`` came out too large.
     """
     bdd = game.bdd
     enc = game.enc
@@ -124,6 +135,7 @@ def solve(game: Game, record: bool = True, early_stop: bool = True,
     used: list[BDDNode | None] = [None] * n_goals  # the z goal j was last computed with
     recorded: list[list[tuple[BDDNode, BDDNode, BDDNode]] | None] = [None] * n_goals
     steps = [0] * n_goals
+    computed = [False] * n_goals  # goal j has had its first (possibly capped) round
     rounds = 0
     j = 0
     reorder_until = n_goals if reorder == "first-pass" else 0
@@ -142,6 +154,9 @@ def solve(game: Game, record: bool = True, early_stop: bool = True,
             reordering = False
 
         goal = game.sys_live[j]
+        cap = first_cap if first_cap and not computed[j] else None
+        computed[j] = True
+        cut = False  # some nu X of this round was cut short by the cap
         # Gauss-Seidel: goal j sees the z narrowed by every goal computed before it.
         live = goal & enc.prime(z)
         y = bdd.false
@@ -154,6 +169,7 @@ def solve(game: Game, record: bool = True, early_stop: bool = True,
             for i, env_goal in enumerate(game.env_live):
                 x = memo.get((j, r, i), bdd.true) & z
                 avoid = ~env_goal
+                n_cox = 0
                 while True:
                     aim = target | (enc.prime(x) & avoid)
                     started = time.process_time() if watch else 0.0
@@ -173,6 +189,10 @@ def solve(game: Game, record: bool = True, early_stop: bool = True,
                     if x_next == x:
                         break
                     x = x_next
+                    n_cox += 1
+                    if cap is not None and n_cox >= cap:
+                        cut = True  # x is above the fixpoint: this round is an over-approximation
+                        break
                 memo[(j, r, i)] = x
                 if keep:
                     layers.append((x, aim, moves))
@@ -185,7 +205,7 @@ def solve(game: Game, record: bool = True, early_stop: bool = True,
         for key in [k for k in memo if k[0] == j and k[1] >= r]:
             del memo[key]  # positions the next round may not reach
         z_new = z & y
-        used[j] = z_new if z_new == z else z
+        used[j] = None if cut else (z_new if z_new == z else z)
         z = z_new
         recorded[j] = layers if keep else None
         steps[j] = r

@@ -44,9 +44,16 @@ class Strategy:
         self.bdd = game.bdd
         self.winning = iterates.z
         enc, bdd = self.enc, self.bdd
+        found = [iterates.entries(game, j) for j in range(len(game.sys_live))]
         #: per goal, the (moves, target) entries in priority order
-        self.entries: list[list[tuple[BDDNode, BDDNode]]] = [
-            [(moves, aim) for _, aim, moves in iterates.entries(game, j)] for j in range(len(game.sys_live))]
+        self.entries: list[list[tuple[BDDNode, BDDNode]]] = [[(moves, aim) for _, aim, moves in e] for e in found]
+        #: per goal, the ``x`` of each entry (same order), for :meth:`explicit_moves`
+        self._xs: list[list[BDDNode]] = [[x for x, _, _ in e] for e in found]
+        self._ys: dict[int, list[BDDNode]] = {}
+        self._trans: BDDNode | None = None
+        self._points: dict[Bits, tuple[BDDNode, bool, int | None, dict[int, bool]]] = {}
+        self._cofactors: dict[tuple[BDDNode, Bits], BDDNode] = {}
+        self._supports: dict[BDDNode, tuple[str, ...]] = {}
         if game.robotics_init:
             self.init = game.env_init & game.sys_init
         else:
@@ -181,6 +188,153 @@ class Strategy:
             a = {**x, **self._choose(bdd.let(x, rest) if x else rest, cur)}
             hit = restrict(bdd, a, goal) == bdd.true
             yield tuple([a[b] for b in post]), (self._advance(cur, a, j) if hit else j)
+
+    # ------------------------------------------------------------ explicit moves
+    #: :meth:`explicit_moves` lists a state's legal successors one by one; beyond this
+    #: many it leaves the state to the symbolic :meth:`moves`.
+    EXPLICIT_SUCCESSORS = 256
+
+    def _y_layers(self, j: int) -> list[BDDNode]:
+        """``Y_0 = FALSE, Y_1, ..., Y_R`` of goal ``j``'s last pass, rebuilt from its ``x``."""
+        ys = self._ys.get(j)
+        if ys is None:
+            n_env = len(self.game.env_live)
+            xs = self._xs[j]
+            ys = [self.bdd.false]
+            for r in range(len(xs) // n_env):
+                y = ys[-1]
+                for x in xs[r * n_env:(r + 1) * n_env]:
+                    y = y | x
+                ys.append(y)
+            self._ys[j] = ys
+        return ys
+
+    def _point(self, t: Bits, j: int) -> tuple[BDDNode, bool, int | None, dict[int, bool]]:
+        """What the ranking needs about a next state ``t`` (current-bit values): its cube,
+        whether it is winning, the first ``r`` with ``t`` in ``Y_r``, and its membership in
+        the ``x`` of the entries just before that layer. Cached: states recur as successors."""
+        key = t + (j,)  # type: ignore[operator]
+        hit = self._points.get(key)  # type: ignore[arg-type]
+        if hit is not None:
+            return hit
+        bdd = self.bdd
+        false = bdd.false
+        cube = bdd.cube(dict(zip(self.enc.pre, t)))
+        ys = self._y_layers(j)
+        winning = (self.winning & cube) != false
+        first: int | None = None
+        if len(ys) > 1 and (ys[-1] & cube) != false:
+            lo, hi = 1, len(ys) - 1  # smallest r with t in Y_r: Y_r only grows
+            while lo < hi:
+                mid = (lo + hi) // 2
+                if (ys[mid] & cube) != false:
+                    hi = mid
+                else:
+                    lo = mid + 1
+            first = lo
+        inside: dict[int, bool] = {}
+        if first is not None:
+            n_env = len(self.game.env_live)
+            xs = self._xs[j]
+            for k in range((first - 1) * n_env, first * n_env):
+                inside[k] = (xs[k] & cube) != false
+        out = (cube, winning, first, inside)
+        self._points[key] = out  # type: ignore[index]
+        return out
+
+    def explicit_moves(self, state: Bits, j: int) -> list[tuple[Bits, int]] | None:
+        """The same moves as :meth:`moves`, found by listing the state's legal successors.
+
+        An entry's targets are ``(J_j & Z') | Y_r' | (!E_i & X_(r,i)')`` (see
+        :class:`~ltl.fixpoint.Iterates`), so the first entry a successor ``t`` meets
+        follows from the first layer ``Y_r`` holding ``t`` (a binary search: the layers
+        grow) and the ``x`` of the entries just before it; the first entry with a move
+        for a next input is the smallest such rank over that input's successors, and
+        the output preference picks among the successors of that rank. For the robot
+        specs (a few successors per state) this costs a few BDD-times-minterm
+        conjunctions per successor instead of cofactoring every entry per state.
+        Returns None when the state has more than :data:`EXPLICIT_SUCCESSORS` legal
+        successors (the caller then uses :meth:`moves`), and the moves in input order
+        otherwise (the order may differ from :meth:`moves`; the moves do not).
+        """
+        enc, bdd, game = self.enc, self.bdd, self.game
+        if self._trans is None:
+            self._trans = game.env_trans & game.sys_trans
+        cur = dict(zip(enc.pre, state))
+        succ = restrict(bdd, cur, self._trans)
+        if succ == bdd.false:
+            return []
+        n_in = len(enc.post_in)
+        by_input: dict[Bits, list[Bits]] = {}
+        for count, a in enumerate(bdd._pick_iter(succ, care_vars=self._post_set)):
+            if count >= self.EXPLICIT_SUCCESSORS:
+                return None
+            t = tuple(a[b] for b in enc.post)
+            by_input.setdefault(t[:n_in], []).append(t)
+        # J_j and the E_i at this state, as functions of the next state on current bits.
+        goal = self._at_state(game.sys_live[j], cur)
+        envs = [self._at_state(e, cur) for e in game.env_live]
+        n_env = len(envs)
+        n_entries = len(self._xs[j])
+        never = n_entries
+
+        def holds(u: BDDNode, cube: BDDNode) -> bool:
+            if u == bdd.true:
+                return True
+            if u == bdd.false:
+                return False
+            return (u & cube) != bdd.false
+
+        def rank(t: Bits) -> int:
+            cube, winning, first, inside = self._point(t, j)
+            if winning and holds(goal, cube):
+                return 0
+            if first is None:
+                return never
+            r = first - 1
+            for i in range(n_env):
+                if inside[r * n_env + i] and not holds(envs[i], cube):
+                    return r * n_env + i
+            return first * n_env if first * n_env < n_entries else never
+
+        out_pref = [cur[b] for b in enc.pre_out]
+        moves: list[tuple[Bits, int]] = []
+        for _, group in sorted(by_input.items()):  # inputs in a fixed order (enumeration order is not)
+            ranks = [rank(t) for t in group]
+            best = min(ranks)
+            if best >= never:
+                continue  # no entry has a move for this input
+            cands = [t for t, k in zip(group, ranks) if k == best]
+            for b, pref in enumerate(out_pref):  # each output bit keeps its value if it can
+                if len(cands) == 1:
+                    break
+                keep = [t for t in cands if t[n_in + b] == pref]
+                if keep:
+                    cands = keep
+            t = cands[0]
+            nxt = j
+            if holds(goal, self._point(t, j)[0]):
+                nxt = self._advance(cur, dict(zip(enc.post, t)), j)
+            moves.append((t, nxt))
+        return moves
+
+    def _at_state(self, u: BDDNode, cur: Mapping[str, bool]) -> BDDNode:
+        """``u`` (over current and next bits) at the current state ``cur``, as a set of next
+        states on current bits; cached by the current bits ``u`` depends on."""
+        key = (u, tuple(cur[b] for b in self._current_support(u)))
+        hit = self._cofactors.get(key)
+        if hit is None:
+            r = restrict(self.bdd, {b: cur[b] for b in self._current_support(u)}, u)
+            hit = r if r == self.bdd.true or r == self.bdd.false else self.enc.unprime(r)
+            self._cofactors[key] = hit
+        return hit
+
+    def _current_support(self, u: BDDNode) -> tuple[str, ...]:
+        sup = self._supports.get(u)
+        if sup is None:
+            sup = tuple(b for b in self.enc.pre if b in self.bdd.support(u))
+            self._supports[u] = sup
+        return sup
 
     def successor(self, state: Bits, j: int, in_bits: Mapping[str, bool]) -> tuple[Bits, int] | None:
         """The move for one next input (primed bit names), or None if it has no move."""

@@ -36,6 +36,8 @@ logger = logging.getLogger(__name__)
 #: symbolic. Robot specs reach tens to hundreds of states; the cap bounds the time spent
 #: enumerating (about 0.2-1 ms per state) before falling back to a symbolic controller.
 EXPLICIT_LIMIT = 5_000
+#: ``solve``'s ``first_cap`` for FORCE-ordered specs (see :func:`ltl.fixpoint.solve`).
+FIRST_CAP = 1
 
 
 @dataclass(frozen=True)
@@ -102,7 +104,10 @@ def synthesize(spec: Spec, *, robotics_init: bool = False, explicit_limit: int =
     # A much more local FORCE order is trusted as is (sifting only if the fixpoint turns
     # out slow); slugs' declared orders get sifting in the first pass.
     policy = ("adaptive" if enc.order == "force" else "first-pass") if reorder else None
-    sol = solve(game, record=want_strategy, reorder=policy)
+    # On a FORCE order the first round of each goal is cheaper with its nu X loops capped
+    # at one step (the robot specs: about a quarter of the cox steps, same result); slugs'
+    # declared orders sift during that round and took more rounds with the cap (AMBA).
+    sol = solve(game, record=want_strategy, reorder=policy, first_cap=FIRST_CAP if enc.order == "force" else None)
     t1 = time.perf_counter()
     stats: dict[str, Any] = {"goal_rounds": sol.goal_rounds, "stopped_early": sol.stopped_early,
                              "order": enc.order, "reorder": policy}
