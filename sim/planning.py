@@ -242,7 +242,10 @@ class ArmPlanner:
         checker: the MuJoCo validity checker (shared by both arms).
         planner: an OMPL geometric planner name from :data:`PLANNERS`.
         timeout_s: planning time limit per motion [s]; a miss is ``planning_timeout``.
-        simplify_s: time limit of path simplification [s].
+        simplify_s: time limit of path simplification [s], or None (the default) to
+            simplify until no pass improves the path. A time limit makes the path depend
+            on how busy the machine is (a loaded machine simplifies less, and the arm
+            then moves differently); without one, a run is the same for the same seed.
         seed: OMPL's random seed. OMPL seeds once per process, so the first
             planner created in a process decides it.
     """
@@ -250,7 +253,7 @@ class ArmPlanner:
     _seeded = False
 
     def __init__(self, checker: CollisionChecker, planner: str = "RRTConnect",
-                 timeout_s: float = 1.0, simplify_s: float = 0.05, seed: int = 0):
+                 timeout_s: float = 1.0, simplify_s: float | None = None, seed: int = 0):
         from ompl import util as ou
         if planner not in PLANNERS:
             raise ValueError(f"unknown planner {planner!r}; known: {', '.join(PLANNERS)}")
@@ -322,8 +325,11 @@ class ArmPlanner:
                 limit = timeout_s if timeout_s is not None else self.timeout_s
                 return done(False, np.empty((0, 7)), failure,
                             f"{self.planner_name}: no collision-free path within {limit:.2f} s ({kind.lower()})")
-            ss.simplifySolution(self.simplify_s)
             path = ss.getSolutionPath()
+            if self.simplify_s is None:
+                ss.getPathSimplifier().simplifyMax(path)
+            else:
+                ss.simplifySolution(self.simplify_s)
             states = np.array([[s[i] for i in range(7)] for s in path.getStates()])
         finally:
             # break the Python <-> C++ reference cycle so nothing leaks at exit
