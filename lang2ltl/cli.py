@@ -17,6 +17,7 @@ import sys
 import traceback
 from typing import Sequence
 
+from . import interrupts
 from .errors import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED
 
 #: Subcommand name -> module under lang2ltl.commands, in the order of the pipeline.
@@ -71,9 +72,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_BAD_INPUT
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(name)s: %(message)s")
+    interrupts.install()
     try:
         return int(args._module.run(args) or 0)
     except KeyboardInterrupt:
+        interrupts.clear()
         print(f"lang2ltl {args.command}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
     except BrokenPipeError:

@@ -51,6 +51,7 @@ from typing import Any, Callable, Mapping, Sequence
 from ltl.errors import LtlError
 from ltl.formula import evaluate
 
+from . import interrupts
 from .actions import Action
 from .compiler import ABSENT, CompiledTask, RobotModel
 from .errors import ExecutionFailed
@@ -421,4 +422,5 @@ class ClosedLoop:
                 return "bound"
             if should_pause is not None and should_pause():
                 return "paused"
+            interrupts.check()
             self.step()

@@ -44,6 +44,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Sequence
 
+from . import interrupts
 from .errors import (EXIT_BAD_INPUT, EXIT_EXECUTION_FAILED, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_OK,
                      EXIT_UNREALIZABLE, BadInput, ExecutionFailed, Lang2LtlError, Unrealizable)
 from .executor import run_symbolic
@@ -191,6 +192,7 @@ class Episode:
                 first = (verdict["mismatches"] + verdict["task_failures"])[0]
                 raise ExecutionFailed(f"final check failed: {first}")
         except KeyboardInterrupt:
+            interrupts.clear()  # handled here: the report and the partial video get written
             code, status = EXIT_INTERRUPTED, "interrupted"
             message = "interrupted; the partial video and a report saying so are kept"
             if self.sim is not None:

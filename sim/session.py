@@ -41,6 +41,7 @@ from typing import Any, Iterable, Sequence
 import mujoco
 import numpy as np
 
+from lang2ltl import interrupts
 from lang2ltl.actions import Action
 from lang2ltl.world import ARMS, World
 
@@ -399,6 +400,7 @@ class SimSession:
             starts[a.arm] = (time.perf_counter(), ctx.time_ms)
         results: dict[str, SkillResult] = {}
         while gens:
+            interrupts.check()  # a Ctrl-C swallowed inside a C++ callback still stops the run
             for arm, (action, gen) in list(gens.items()):
                 outcome: Outcome | None = None
                 try:

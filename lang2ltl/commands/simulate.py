@@ -131,6 +131,8 @@ def run(args: argparse.Namespace) -> int:
             report = execute_actions(world, actions, config, faults, expected, on_result=progress,
                                      session=session)
         except KeyboardInterrupt:
+            from lang2ltl import interrupts
+            interrupts.clear()
             session.interrupted = True
             report = session.report()
             report["skipped"] = []
