@@ -143,6 +143,14 @@ class Grounder:
         self.factor_evaluations = 0
 
     @property
+    def speller(self):
+        sp = getattr(self, "_speller", None)
+        if sp is None:
+            from .spelling import Speller
+            sp = self._speller = Speller(self.model.meta.get("vocabulary", {}), self.lexicon)
+        return sp
+
+    @property
     def hierarchical(self) -> bool:
         return self.mode in ("hdcg", "hmdcg")
 
@@ -164,6 +172,8 @@ class Grounder:
         groundings of the phrases before it, so "it" can find its antecedent in the sentence."""
         t0 = time.perf_counter()
         evals0 = self.factor_evaluations
+        said = sent
+        sent = self.speller.fix(sent)  # features see "right" where the text says "rigth"
         first_pass = self._search(sent, world, ctx, first, extra_sources, None)
         if needs_local(sent):
             views = phrase_views(sent, self.lexicon, first)
@@ -175,7 +185,7 @@ class Grounder:
         best = hyps[sent.root.id][0]
         phrases = best.groundings()
         probs = {pid: dict(pp) for pid, pp in best.probs}
-        return SentenceResult(sent, phrases[sent.root.id], phrases, probs, best.logp,
+        return SentenceResult(said, phrases[sent.root.id], phrases, probs, best.logp,
                               self.factor_evaluations - evals0, (time.perf_counter() - t0) * 1000)
 
     def _search(self, sent: Sentence, world: World, ctx: Context, first: bool, extra_sources: Sequence[Source],

@@ -34,6 +34,7 @@ from .infer import _later_siblings, _sources, local_sources, sibling_sources
 from .lexicon import Lexicon, load_lexicon
 from .model import Dataset, Model, train_counts, train_weights
 from .parse import Parser, Sentence
+from .spelling import Speller, vocabulary
 from .symbols import Symbol, parse_symbol
 from .world import World
 
@@ -355,6 +356,10 @@ def train(entries: Sequence, l2: float = L2, max_iter: int = MAX_ITER, negative_
     t0 = time.perf_counter()
     lex = load_lexicon() if lexicon is True else (lexicon or None)
     data = aligned_sentences(entries, parser)
+    vocab = vocabulary(a.sentence for a in data)
+    speller = Speller(vocab, lex)
+    for a in data:  # misspelt words train as the words they misspell
+        a.sentence = speller.fix(a.sentence)
     t_parse = time.perf_counter()
     anchors = learn_anchors(data)
     avoid = set(avoid_words) if avoid_words is not None else _holdout_words()
@@ -422,6 +427,7 @@ def train(entries: Sequence, l2: float = L2, max_iter: int = MAX_ITER, negative_
                            "rules_and_counts_ms": round((t_rules - t_round1) * 1000, 1),
                            "round2_predict_ms": round((t_predict - t_rules) * 1000, 1),
                            "round2_ms": round((t1 - t_predict) * 1000, 1)},
-            "lexicon": lex is not None}
+            "lexicon": lex is not None,
+            "vocabulary": vocab}
     logger.info("trained on %d sentences, %d examples in %.1f s", len(data), ds.y.size, t1 - t0)
     return Model(ling_index, sym_index, W, anchors, RW, rule_sym, CW, meta)

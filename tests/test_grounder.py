@@ -273,3 +273,22 @@ def test_the_first_pass_belief_in_an_instruction_moves_the_roots_count_off_nothi
     unsure = np.exp(with_instruction_belief(words, 0.05))
     assert unsure[0] > np.exp(words[0])                 # agreement makes "nothing" surer still
     assert np.allclose(sure[1:] / sure[1:].sum(), np.exp(words[1:]) / np.exp(words[1:]).sum())
+
+
+def test_spelling_repairs_only_unknown_words():
+    """A misspelling nothing knows becomes the much more frequent training word one edit away (features
+    only: the sentence keeps its text and spans); English words, function words and frequent
+    training words stay."""
+    from lang2ltl.lexicon import load_lexicon
+    from lang2ltl.spelling import Speller, vocabulary
+    train = Parser().parse("Put the yellow block on the right. Put the yellow block right there. Unstack it.")
+    vocab = vocabulary(train.sentences)
+    sp_ = Speller(vocab, load_lexicon())
+    sent = Parser().parse("put the yelow blcok on the rigth").sentences[0]
+    fixed = sp_.fix(sent)
+    assert [t.lemma for t in fixed.tokens] == ["put", "the", "yellow", "block", "on", "the", "right"]
+    assert [(t.start, t.end) for t in fixed.tokens] == [(t.start, t.end) for t in sent.tokens]
+    assert fixed.phrases == sent.phrases and fixed.text == sent.text
+    same = Parser().parse("unstack the bloc").sentences[0]  # "unstack" was trained; "bloc" is English
+    assert sp_.fix(same) is same
+    assert Speller({}, load_lexicon()).fix(sent) is sent  # a model without a vocabulary repairs nothing

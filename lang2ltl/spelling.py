@@ -1,0 +1,108 @@
+"""Spelling repair of words the model never saw: "rigth", "yelow", "blcok", "teh".
+
+A word is repaired only when it is not an English word (WordNet, under its own
+form or spaCy's lemma) nor a function word, and a training word within one edit
+(an insertion, deletion, substitution or adjacent transposition; three-letter
+words only by transposition) is far more frequent than it (:data:`RATIO`). It is
+then replaced, for the features only, by the most frequent such word; the text,
+spans and parse stay as they were. Training repairs its own sentences the same
+way, so a typo's evidence joins its word's. The training words and their counts
+live in the model file (``meta["vocabulary"]``).
+"""
+from __future__ import annotations
+
+import functools
+import string
+from dataclasses import replace
+from typing import Iterable
+
+from .lexicon import Lexicon
+from .parse import Sentence, Token
+
+#: A training word must occur this often to be a repair target.
+MIN_COUNT = 2
+#: ... and this many times as often as the word being repaired.
+RATIO = 5
+MIN_LEN = 3
+
+
+@functools.lru_cache(maxsize=1)
+def _function_words() -> frozenset[str]:
+    try:
+        from spacy.lang.en.stop_words import STOP_WORDS
+        return frozenset(STOP_WORDS)
+    except Exception:  # noqa: BLE001 - spaCy is a hard dependency of parsing anyway
+        return frozenset()
+
+
+def vocabulary(sentences: Iterable[Sentence]) -> dict[str, list]:
+    """Training words: lowercased form -> [count, most frequent lemma]."""
+    counts: dict[str, dict[str, int]] = {}
+    for s in sentences:
+        for t in s.tokens:
+            w = t.lower
+            if w.isalpha():
+                by = counts.setdefault(w, {})
+                by[t.lemma] = by.get(t.lemma, 0) + 1
+    return {w: [sum(by.values()), max(sorted(by), key=lambda k: by[k])] for w, by in sorted(counts.items())}
+
+
+def _edits1(w: str) -> set[str]:
+    letters = string.ascii_lowercase
+    splits = [(w[:i], w[i:]) for i in range(len(w) + 1)]
+    out = {a + b[1:] for a, b in splits if b}
+    out |= {a + b[1] + b[0] + b[2:] for a, b in splits if len(b) > 1}
+    out |= {a + c + b[1:] for a, b in splits if b for c in letters}
+    out |= {a + c + b for a, b in splits for c in letters}
+    out.discard(w)
+    return out
+
+
+def _transpositions(w: str) -> set[str]:
+    return {w[:i] + w[i + 1] + w[i] + w[i + 2:] for i in range(len(w) - 1)} - {w}
+
+
+class Speller:
+    def __init__(self, vocab: dict[str, list], lexicon: Lexicon | None):
+        self.vocab = vocab or {}
+        self.lexicon = lexicon
+        self._cache: dict[str, str | None] = {}
+
+    def known(self, word: str, lemma: str) -> bool:
+        if word in _function_words() or lemma in _function_words():
+            return True
+        wn = self.lexicon.wordnet if self.lexicon is not None else None
+        if wn is None:
+            return True  # without a dictionary nothing can be called a typo
+        return bool(wn.synsets(word) or (lemma and wn.synsets(lemma)))
+
+    def repair(self, word: str) -> str | None:
+        if word in self._cache:
+            return self._cache[word]
+        near = _edits1(word) if len(word) > MIN_LEN else _transpositions(word)
+        own = self.vocab[word][0] if word in self.vocab else 0
+        best = [(self.vocab[c][0], c) for c in near
+                if c in self.vocab and self.vocab[c][0] >= max(MIN_COUNT, RATIO * own)]
+        out = max(best)[1] if best else None
+        self._cache[word] = out
+        return out
+
+    def fix(self, sent: Sentence) -> Sentence:
+        """The sentence with unknown misspelt tokens replaced by their repairs (same spans and tree)."""
+        if not self.vocab:
+            return sent
+        toks = list(sent.tokens)
+        changed = False
+        for k, t in enumerate(toks):
+            w = t.lower
+            if len(w) < MIN_LEN or not w.isalpha():
+                continue
+            if self.known(w, t.lemma):
+                continue
+            r = self.repair(w)
+            if r is not None:
+                toks[k] = replace(t, text=r, lemma=self.vocab[r][1])
+                changed = True
+        if not changed:
+            return sent
+        return Sentence(sent.index, sent.text, sent.span, tuple(toks), sent.phrases, sent.parse_ms)
