@@ -409,12 +409,14 @@ class Segment:
 
 def straight_segment(solve: Callable[[np.ndarray, np.ndarray], "object"], q_from: np.ndarray,
                      p_from: np.ndarray, p_to: np.ndarray, step: float = 0.02,
-                     is_valid: Callable[[np.ndarray], bool] | None = None) -> Segment:
+                     is_valid: Callable[[np.ndarray], bool] | None = None,
+                     describe: Callable[[np.ndarray], list] | None = None) -> Segment:
     """Joint waypoints for a straight line of the grip site from ``p_from`` to ``p_to`` (MuJoCo frame, [m]).
 
     ``solve(p, seed)`` returns an :class:`sim.ik.IkResult` for site position ``p``
     seeded by the previous waypoint, so consecutive waypoints stay on one IK branch.
-    Each waypoint is checked with ``is_valid`` (the caller's allow-listed checker).
+    Each waypoint is checked with ``is_valid`` (the caller's allow-listed checker);
+    ``describe(q)`` (e.g. :meth:`CollisionChecker.describe`) names what blocks one.
     """
     n = max(1, int(math.ceil(float(np.linalg.norm(p_to - p_from)) / step)))
     wps = [np.asarray(q_from, dtype=float)]
@@ -430,7 +432,11 @@ def straight_segment(solve: Callable[[np.ndarray, np.ndarray], "object"], q_from
         if float(np.max(np.abs(q - wps[-1]))) > 0.5:
             return Segment(False, np.array(wps), "ik_failed", "IK branch jump on a straight segment", ik_ms)
         if is_valid is not None and not is_valid(q):
+            what = ""
+            if describe is not None:
+                pairs = sorted({f"{c.geom1}/{c.geom2}" for c in describe(q)})[:2]
+                what = f" ({', '.join(pairs)})" if pairs else ""
             return Segment(False, np.array(wps), "target_blocked",
-                           f"straight segment blocked at z={p[2] - TABLE_TOP_Z:.3f} m", ik_ms)
+                           f"straight segment blocked at z={p[2] - TABLE_TOP_Z:.3f} m{what}", ik_ms)
         wps.append(q)
     return Segment(True, np.array(wps), ik_ms=ik_ms)

@@ -268,7 +268,7 @@ def _approach(ctx: SkillContext, arm: str, p_final: np.ndarray, yaws: list[float
         def solve(p: np.ndarray, seed: np.ndarray, yaw: float = yaw) -> IkResult:
             return ctx.solve_ik(arm, p, yaw, seeds=[seed], restarts=0)
 
-        seg = straight_segment(solve, pre.q, p_pre, p_site, is_valid=checker.is_valid)
+        seg = straight_segment(solve, pre.q, p_pre, p_site, is_valid=checker.is_valid, describe=checker.describe)
         out.ik_ms += seg.ik_ms
         if seg.ok:
             return Approach(yaw, pre.q, seg.waypoints), "", ""
