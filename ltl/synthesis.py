@@ -36,7 +36,7 @@ logger = logging.getLogger(__name__)
 #: symbolic. Robot specs reach tens to hundreds of states; the cap bounds the time spent
 #: enumerating (about 0.2-1 ms per state) before falling back to a symbolic controller.
 EXPLICIT_LIMIT = 5_000
-#: ``solve``'s ``first_cap`` for FORCE-ordered specs (see :func:`ltl.fixpoint.solve`).
+#: ``solve``'s ``first_cap`` for FORCE-ordered specs with one system goal (see :func:`ltl.fixpoint.solve`).
 FIRST_CAP = 1
 
 
@@ -104,10 +104,14 @@ def synthesize(spec: Spec, *, robotics_init: bool = False, explicit_limit: int =
     # A much more local FORCE order is trusted as is (sifting only if the fixpoint turns
     # out slow); slugs' declared orders get sifting in the first pass.
     policy = ("adaptive" if enc.order == "force" else "first-pass") if reorder else None
-    # On a FORCE order the first round of each goal is cheaper with its nu X loops capped
-    # at one step (the robot specs: about a quarter of the cox steps, same result); slugs'
-    # declared orders sift during that round and took more rounds with the cap (AMBA).
-    sol = solve(game, record=want_strategy, reorder=policy, first_cap=FIRST_CAP if enc.order == "force" else None)
+    # With a single system goal on a FORCE order (the compiler's specs: one conjunctive
+    # liveness for the final arrangement) the first round is cheaper with its nu X loops
+    # capped at one step (about a quarter of the cox steps, same result: 95 -> 75 ms on
+    # the 8-cube sort). With several goals the over-approximated z of a capped round costs
+    # extra goal rounds (synthetic 8-cube spec: 17 -> 25 rounds, 400 -> 700 ms), and
+    # slugs' declared orders sift during that round, so neither gets the cap.
+    cap = FIRST_CAP if enc.order == "force" and len(game.sys_live) == 1 else None
+    sol = solve(game, record=want_strategy, reorder=policy, first_cap=cap)
     t1 = time.perf_counter()
     stats: dict[str, Any] = {"goal_rounds": sol.goal_rounds, "stopped_early": sol.stopped_early,
                              "order": enc.order, "reorder": policy}
