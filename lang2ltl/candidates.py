@@ -42,6 +42,8 @@ _ACTIONS = ("pick", "place", "stack", "unstack", "sort")
 _WRAPPERS = ("never", "whenever", "repeat")
 #: How many of a phrase's best composed actions get wrapped (never/whenever/sequence...).
 TOP_ACTIONS = 4
+_ATOM_SYMBOLS = tuple(Symbol(r) for r in _ATOM_RELATIONS)
+_MARKER_SYMBOLS = tuple(Symbol(m) for m in _MARKERS)
 _REL_ORDER = ("syn", "kind_of", "similar", "has_kind", "thesaurus", "typo", "cousin")
 
 
@@ -133,8 +135,14 @@ class WorldFeatures:
         return [c.id for c in self.world.present_cubes]
 
     def set_size(self, sym: Symbol) -> int:
-        ids = [c for c in self.present_cubes if _set_member(self.world, c, sym)]
-        return len(ids)
+        n = self._set_sizes.get(sym)
+        if n is None:
+            n = self._set_sizes[sym] = len([c for c in self.present_cubes if _set_member(self.world, c, sym)])
+        return n
+
+    @cached_property
+    def _set_sizes(self) -> dict[Symbol, int]:
+        return {}
 
 
 def _set_member(world: World, cube: str, sym: Symbol) -> bool:
@@ -185,11 +193,26 @@ class PhraseLexicon:
     def __init__(self, words: Sequence[str], anchors: dict[str, frozenset[str]], lexicon: Lexicon | None,
                  cache: dict):
         self.words = [w for w in words if w.isalpha()]
+        #: The words as one string (its hash is cached), never equal to a single word of the relation cache.
+        self.key = "\x00" + "\x1f".join(self.words)
+        self._memo: dict[str, list[str]] = {}
         self.anchors = anchors
         self.lexicon = lexicon
         self.cache = cache
 
     def features(self, prop: str) -> list[str]:
+        """Learned-lexicon features of ``prop`` for this phrase's words. The result is cached (keyed by the
+        words and the property, like the per-word relations) and shared: callers must not modify it."""
+        out = self._memo.get(prop)
+        if out is None:
+            key = (self.key, prop)
+            out = self.cache.get(key)
+            if out is None:
+                out = self.cache[key] = self._features(prop)
+            self._memo[prop] = out
+        return out
+
+    def _features(self, prop: str) -> list[str]:
         anchors = self.anchors.get(prop)
         if not anchors or not self.words:
             return []
@@ -488,8 +511,8 @@ class Generator:
                     self.add(sub, self.set_features(sub))
 
     def relations(self, atoms_only: bool = False) -> None:
-        for r in _ATOM_RELATIONS:
-            self.add(Symbol(r), [])
+        for r in _ATOM_SYMBOLS:
+            self.add(r, ())
         if atoms_only:
             return
         for s in self.of_group(OBJECT):
@@ -520,8 +543,9 @@ class Generator:
             self.add(s.symbol, [f"arm={s.symbol.get('arm')}", "a:arm_desc"], {"lift": s})
 
     def markers(self) -> None:
-        for m in _MARKERS:
-            self.add(Symbol(m), ["marker:desc"] if any(x.symbol.kind == m for x in self.desc) else [])
+        kinds = {x.symbol.kind for x in self.desc}
+        for m, sym in zip(_MARKERS, _MARKER_SYMBOLS):
+            self.add(sym, ["marker:desc"] if m in kinds else ())
 
     def discourse(self) -> None:
         self.add(Symbol("cancel"), ["ctx:has_instr" if self.ctx.instructions else "ctx:no_instr"])

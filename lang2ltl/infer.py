@@ -96,28 +96,31 @@ def kbest_assignments(logits: np.ndarray, k: int, log_count: np.ndarray | None =
     """
     n = len(logits)
     z = np.asarray(logits, dtype=float)
-    const = float(sum(log_sigmoid(-x) for x in z))
-    order = np.argsort(-z, kind="stable")
-    zs = z[order]
-    prefix = np.concatenate([[0.0], np.cumsum(zs)])
+    zl = z.tolist()  # Python floats: the same doubles, without numpy scalar overhead
+    const = float(sum(log_sigmoid(-x) for x in zl))
+    order = np.argsort(-z, kind="stable").tolist()
+    zs = [zl[i] for i in order]
+    prefix = np.concatenate([[0.0], np.cumsum(z[order])]).tolist()
+    if log_count is None:
+        priors = [0.0] * (n + 1)
+    else:
+        lc = [float(x) for x in log_count]
+        priors = [lc[min(m, len(lc) - 1)] for m in range(n + 1)]
 
-    def prior(m: int) -> float:
-        if log_count is None:
-            return 0.0
-        return float(log_count[min(m, len(log_count) - 1)])
-
-    heap: list[tuple[float, int, tuple[int, ...]]] = []
-    for m in range(n + 1):
-        heap.append((-(const + prefix[m] + prior(m)), m, tuple(range(m))))
+    # Each size's best set is (0, ..., m-1); it stands in the heap as () until popped. () orders before
+    # every other rank tuple of its size, as (0, ..., m-1) does, so the heap pops in the same order.
+    heap: list[tuple[float, int, tuple[int, ...]]] = [(-(const + prefix[m] + priors[m]), m, ()) for m in range(n + 1)]
     heapq.heapify(heap)
     out: list[tuple[float, frozenset[int]]] = []
     seen: set[tuple[int, ...]] = set()
     while heap and len(out) < k:
         neg, m, ranks = heapq.heappop(heap)
+        if len(ranks) != m:
+            ranks = tuple(range(m))
         if ranks in seen:
             continue
         seen.add(ranks)
-        out.append((-neg, frozenset(int(order[r]) for r in ranks)))
+        out.append((-neg, frozenset(order[r] for r in ranks)))
         for j in range(m):  # move one chosen rank one step down, keeping the tuple sorted
             nxt = ranks[j] + 1
             if nxt < n and (j == m - 1 or nxt < ranks[j + 1]):
@@ -140,6 +143,9 @@ class Grounder:
         self.lexicon = lexicon if lexicon is not None else load_lexicon()
         self._lex_cache: dict = {}
         self._world_cache: dict[int, WorldFeatures] = {}
+        self._phrase_cache: dict[tuple[str, ...], tuple] = {}
+        self._adm_cache: dict[tuple, Admissible] = {}
+        self._rank: tuple[dict[str, int], np.ndarray] | None = None
         self.factor_evaluations = 0
 
     @property
@@ -174,12 +180,15 @@ class Grounder:
         evals0 = self.factor_evaluations
         said = sent
         sent = self.speller.fix(sent)  # features see "right" where the text says "rigth"
-        first_pass = self._search(sent, world, ctx, first, extra_sources, None)
+        # The second pass regenerates many phrases from exactly the same inputs (children's groundings,
+        # admissible set, earlier and later sources): their candidates and logits are reused.
+        generated: dict = {}
+        first_pass = self._search(sent, world, ctx, first, extra_sources, None, generated)
         if needs_local(sent):
             views = phrase_views(sent, self.lexicon, first)
             best = first_pass[sent.root.id][0].groundings()
             local = local_sources(sent, views, best)
-            hyps = self._search(sent, world, ctx, first, extra_sources, local)
+            hyps = self._search(sent, world, ctx, first, extra_sources, local, generated)
         else:
             hyps = first_pass
         best = hyps[sent.root.id][0]
@@ -189,42 +198,87 @@ class Grounder:
                               self.factor_evaluations - evals0, (time.perf_counter() - t0) * 1000)
 
     def _search(self, sent: Sentence, world: World, ctx: Context, first: bool, extra_sources: Sequence[Source],
-                local: dict[str, list[Source]] | None) -> dict[str, list[Hyp]]:
+                local: dict[str, list[Source]] | None, generated: dict | None = None) -> dict[str, list[Hyp]]:
+        if generated is None:
+            generated = {}
         wf = self.world_features(world)
         views = phrase_views(sent, self.lexicon, first)
         ctx_used = ctx if self.contextual else Context()
         hyps: dict[str, list[Hyp]] = {}
+        rank_of = self._sym_rank()[0]
         for p in sent.bottom_up():
             view = views[p.id]
             kids = sent.children(p)
             combos = _child_combos([hyps[c.id] for c in kids], self.beam)
-            ling_ids = self.model.ling_ids(view.ling)
-            row = self.model.phrase_row(ling_ids)
-            log_count = self.model.count_logprobs(ling_ids) if self.model.count_W is not None else None
+            ling_ids, ranked, log_count = self._phrase_scores(view.ling)
             plex = PhraseLexicon(view.content_words, self.model.anchors, self.lexicon, self._lex_cache)
-            adm = self.admissible(view, ling_ids, plex) if self.hierarchical else None
+            adm = self._admissible_cached(view, ling_ids, plex) if self.hierarchical else None
             if log_count is not None and adm is not None and adm.instruction is not None and p.parent is None:
                 log_count = with_instruction_belief(log_count, adm.instruction)
             out: list[Hyp] = []
+            sib = sibling_sources(sent, views, p, {c: hyps[c][0].groundings()[c] for c in _later_siblings(sent, p)})
             for combo_logp, combo in combos:
                 merged = {}
                 for h in combo:
                     merged.update(h.ground)
                 desc = _sources(sent, views, p, merged) + list(extra_sources)
-                rank = lambda cs, row=row: self.model.logits(row, [sorted(c.feats) for c in cs])  # noqa: E731
-                sib = sibling_sources(sent, views, p, {c: hyps[c][0].groundings()[c] for c in _later_siblings(sent, p)})
-                cands = Generator(wf, ctx_used, plex, view.type, view.span, desc, adm, p.parent is None,
-                                  rank, local=(local or {}).get(p.id, ()), siblings=sib).generate()
-                self.factor_evaluations += len(cands)
-                logits = self.model.logits(row, [sorted(c.feats) for c in cands])
-                for lp, chosen in kbest_assignments(logits, self.beam, log_count):
-                    syms = frozenset(cands[i].symbol for i in chosen)
-                    probs = tuple((cands[i].symbol, float(1 / (1 + math.exp(-logits[i])))) for i in sorted(chosen))
-                    g = tuple(sorted(merged.items())) + ((p.id, syms),)
-                    out.append(Hyp(combo_logp + lp, g, sum((h.probs for h in combo), ()) + ((p.id, probs),)))
+                loc = (local or {}).get(p.id, ())
+                key = (p.id, tuple(desc), adm, tuple(loc), tuple(sib))
+                hit = generated.get(key)
+                if hit is None:
+                    rank = lambda cs, row=ranked: _ranked_logits(row, rank_of, cs)  # noqa: E731
+                    cands = Generator(wf, ctx_used, plex, view.type, view.span, desc, adm, p.parent is None,
+                                      rank, local=loc, siblings=sib).generate()
+                    logits = _ranked_logits(ranked, rank_of, cands)
+                    best = []
+                    for lp, chosen in kbest_assignments(logits, self.beam, log_count):
+                        syms = frozenset(cands[i].symbol for i in chosen)
+                        probs = tuple((cands[i].symbol, float(1 / (1 + math.exp(-logits[i]))))
+                                      for i in sorted(chosen))
+                        best.append((lp, syms, probs))
+                    hit = generated[key] = (len(cands), best)
+                n_cands, best = hit
+                self.factor_evaluations += n_cands
+                ground = tuple(sorted(merged.items()))
+                below = sum((h.probs for h in combo), ())
+                for lp, syms, probs in best:
+                    out.append(Hyp(combo_logp + lp, ground + ((p.id, syms),), below + ((p.id, probs),)))
             out.sort(key=lambda h: -h.logp)
             hyps[p.id] = out[:self.beam]
         return hyps
+
+    def _phrase_scores(self, ling: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """The phrase's feature ids, its row ``W[L].sum(0)`` reindexed by feature rank (:meth:`_sym_rank`) and its
+        count log-probabilities, cached by its linguistic features (the arrays are shared: callers must not
+        modify them)."""
+        hit = self._phrase_cache.get(ling)
+        if hit is None:
+            if len(self._phrase_cache) > 4096:
+                self._phrase_cache.clear()
+            ling_ids = self.model.ling_ids(ling)
+            row = self.model.phrase_row(ling_ids)[self._sym_rank()[1]]
+            log_count = self.model.count_logprobs(ling_ids) if self.model.count_W is not None else None
+            hit = self._phrase_cache[ling] = (ling_ids, row, log_count)
+        return hit
+
+    def _sym_rank(self) -> tuple[dict[str, int], np.ndarray]:
+        """Each symbol feature's rank in name order, and the feature index of each rank: a phrase row
+        reindexed by rank sums a candidate's features in sorted-name order, as :meth:`Model.logits` does
+        with ``sorted(feats)``, while sorting small integers instead of strings."""
+        if self._rank is None:
+            names = sorted(self.model.sym)
+            self._rank = ({f: r for r, f in enumerate(names)},
+                          np.array([self.model.sym[f] for f in names], dtype=np.int64))
+        return self._rank
+
+    def _admissible_cached(self, view: PhraseView, ling_ids: np.ndarray, plex: PhraseLexicon) -> Admissible:
+        key = (view.ling, plex.key)
+        adm = self._adm_cache.get(key)
+        if adm is None:
+            if len(self._adm_cache) > 50_000:
+                self._adm_cache.clear()
+            adm = self._adm_cache[key] = self.admissible(view, ling_ids, plex)
+        return adm
 
     def admissible(self, view: PhraseView, ling_ids: np.ndarray, plex: PhraseLexicon) -> Admissible:
         """First HDCG pass: which colours, types and kinds this phrase's subtree can use."""
@@ -275,6 +329,28 @@ class Grounder:
 
 
 _ALWAYS_KINDS = frozenset({"pick", "place"})
+
+
+def _ranked_logits(row: np.ndarray, rank_of: dict[str, int], cands: Sequence[Candidate]) -> np.ndarray:
+    """``Model.logits(row', [sorted(c.feats) for c in cands])`` where ``row`` is ``row'`` reindexed by
+    feature rank (:meth:`Grounder._sym_rank`): bit-identical, the same values summed in the same order.
+    Candidates are grouped by their number of known features and each group is summed row-wise (numpy
+    sums a row of a 2-D gather exactly as the same 1-D slice)."""
+    if not cands:
+        return np.zeros(0)
+    get = rank_of.get
+    by_len: dict[int, tuple[list[int], list[int]]] = {}
+    for k, c in enumerate(cands):
+        rs = sorted([r for r in map(get, c.feats) if r is not None])
+        n = len(rs)
+        if n:
+            ks, flat = by_len.setdefault(n, ([], []))
+            ks.append(k)
+            flat.extend(rs)
+    out = np.zeros(len(cands))
+    for n, (ks, flat) in by_len.items():
+        out[ks] = np.add.reduce(row[np.asarray(flat, dtype=np.int64).reshape(len(ks), n)], axis=1)
+    return out
 
 
 def _child_combos(lists: list[list[Hyp]], k: int) -> list[tuple[float, tuple[Hyp, ...]]]:

@@ -207,6 +207,20 @@ class Lexicon:
         syns = self.wordnet.synsets(lemma, pos) or self.wordnet.synsets(lemma)
         return self.wordnet.lexname(syns[0]) if syns else None
 
+    @functools.lru_cache(maxsize=100_000)
+    def _senses(self, word: str):
+        """What :meth:`relation` needs of one (lowercased) word: its senses, their hypernyms within
+        ``MAX_HOPS`` with the closest distance, the senses similar to them, and the hypernyms within 2 hops."""
+        wn = self.wordnet
+        ws = wn.synsets(word)
+        wa: dict = {}
+        for s in ws:
+            for h, d in wn.ancestors(s).items():
+                wa[h] = min(d, wa.get(h, 9))
+        sim = {x for s in ws for x in wn.similar(s)}
+        near = {h for h, d in wa.items() if d <= 2}
+        return ws, set(ws), wa, sim, near
+
     @functools.lru_cache(maxsize=200_000)
     def relation(self, word: str, anchor: str) -> str | None:
         """The closest relation of ``word`` to ``anchor`` (a learned word), or None.
@@ -222,27 +236,17 @@ class Lexicon:
             return None
         wn = self.wordnet
         if wn is not None:
-            ws, as_ = wn.synsets(word), wn.synsets(anchor)
-            if set(ws) & set(as_):
+            ws, ws_set, wa, w_sim, near_w = self._senses(word)
+            as_, as_set, aa, a_sim, near_a = self._senses(anchor)
+            if ws_set & as_set:
                 return "syn"
             if ws and as_:
-                wa = {}
-                for s in ws:
-                    for h, d in wn.ancestors(s).items():
-                        wa[h] = min(d, wa.get(h, 9))
                 if any(s in wa for s in as_):
                     return "kind_of"
-                aa = {}
-                for s in as_:
-                    for h, d in wn.ancestors(s).items():
-                        aa[h] = min(d, aa.get(h, 9))
                 if any(s in aa for s in ws):
                     return "has_kind"
-                sim = {x for s in ws for x in wn.similar(s)}
-                if sim & set(as_) or {x for s in as_ for x in wn.similar(s)} & set(ws):
+                if w_sim & as_set or a_sim & ws_set:
                     return "similar"
-                near_w = {h for h, d in wa.items() if d <= 2}
-                near_a = {h for h, d in aa.items() if d <= 2}
                 if near_w & near_a:
                     return "cousin"
         if self.moby is not None and (anchor in self.moby.related(word) or word in self.moby.related(anchor)):

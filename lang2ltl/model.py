@@ -72,20 +72,23 @@ class Model:
         return self.W[ling_ids].sum(axis=0)
 
     def logits(self, row: np.ndarray, cand_feats: Sequence[Sequence[str]]) -> np.ndarray:
-        ids, starts = [], []
-        sym = self.sym
-        for feats in cand_feats:
-            starts.append(len(ids))
-            ids.extend(sym[f] for f in feats if f in sym)
         if not cand_feats:
             return np.zeros(0)
-        vals = row[np.asarray(ids, dtype=np.int64)] if ids else np.zeros(0)
+        get = self.sym.get
+        # Candidates are grouped by how many known features they have, and each group is summed row-wise:
+        # numpy sums a row of a 2-D gather exactly as it sums the same 1-D slice, so the logits are
+        # bit-identical to one ``vals[a:b].sum()`` per candidate, with one numpy call per length.
+        by_len: dict[int, tuple[list[int], list[int]]] = {}
+        for k, feats in enumerate(cand_feats):
+            ids = [i for i in map(get, feats) if i is not None]
+            n = len(ids)
+            if n:
+                ks, flat = by_len.setdefault(n, ([], []))
+                ks.append(k)
+                flat.extend(ids)
         out = np.zeros(len(cand_feats))
-        bounds = starts + [len(ids)]
-        for k in range(len(cand_feats)):  # short segments: a Python loop over numpy slices is fastest here
-            a, b = bounds[k], bounds[k + 1]
-            if b > a:
-                out[k] = vals[a:b].sum()
+        for n, (ks, flat) in by_len.items():
+            out[ks] = np.add.reduce(row[np.asarray(flat, dtype=np.int64).reshape(len(ks), n)], axis=1)
         return out
 
     def count_logprobs(self, ling_ids: np.ndarray) -> np.ndarray:

@@ -209,7 +209,33 @@ class Symbol:
     args: tuple[tuple[str, "Symbol | str"], ...] = ()
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "args", tuple(sorted(self.args, key=lambda a: _arg_order(self.kind, a[0]))))
+        args = self.args
+        if type(args) is not tuple or len(args) > 1:
+            ranks = _arg_ranks(self.kind)
+            args = tuple(sorted(args, key=lambda a: ranks.get(a[0], 99)))
+            object.__setattr__(self, "args", args)
+        # The dataclass hash, computed once: symbols are immutable and hashed very often during search.
+        object.__setattr__(self, "_hash", hash((self.kind, args)))
+
+    def __hash__(self) -> int:
+        return self._hash
+
+    def __eq__(self, other: object) -> bool:
+        # The dataclass equality, with a shortcut through identity and the cached hashes.
+        if self is other:
+            return True
+        if other.__class__ is not self.__class__:
+            return NotImplemented
+        return self._hash == other._hash and self.kind == other.kind and self.args == other.args
+
+    def __getstate__(self) -> dict:
+        # String hashes differ between processes: never carry the cached hash along.
+        return {"kind": self.kind, "args": self.args}
+
+    def __setstate__(self, state: dict) -> None:
+        object.__setattr__(self, "kind", state["kind"])
+        object.__setattr__(self, "args", state["args"])
+        object.__setattr__(self, "_hash", hash((state["kind"], state["args"])))
 
     # construction helpers ----------------------------------------------------
     @staticmethod
@@ -285,6 +311,22 @@ class Symbol:
 
     def __repr__(self) -> str:
         return f"Symbol({str(self)!r})"
+
+
+_ARG_RANKS: dict[str, dict[str, int]] = {}
+
+
+def _arg_ranks(kind: str) -> dict[str, int]:
+    """``{name: _arg_order(kind, name)}`` for the kind's declared arguments (others rank 99), cached."""
+    ranks = _ARG_RANKS.get(kind)
+    if ranks is None:
+        spec = KINDS.get(kind)
+        ranks = {}
+        if spec is not None:
+            for i, a in enumerate(spec.args):
+                ranks.setdefault(a.name, i)
+        _ARG_RANKS[kind] = ranks
+    return ranks
 
 
 def _arg_order(kind: str, name: str) -> int:
