@@ -33,7 +33,7 @@ from .lexicon import Lexicon
 from .spatial import satisfies
 from .symbols import (ACTION, ARM, OBJECT, REGION, RELATION, SET, TEMPORAL, Symbol, SymbolSpace, arm as arm_sym,
                       region as region_sym)
-from .world import COLOURS, TABLE, World
+from .world import COLOURS, TABLE, World, WorldObject
 
 _REF_RELATIONS = ("near", "next_to", "closest", "left_of", "right_of", "in_front_of", "behind", "under")
 _ATOM_RELATIONS = ("left", "right", "front", "back", "middle", "leftmost", "rightmost", "top", "bottom")
@@ -134,6 +134,34 @@ class WorldFeatures:
     def present_cubes(self) -> list[str]:
         return [c.id for c in self.world.present_cubes]
 
+    @cached_property
+    def cube_objs(self) -> tuple[WorldObject, ...]:
+        """``world.present_cubes``, once."""
+        return tuple(self.world.present_cubes)
+
+    def cubes_of_colour(self, colour: str | None) -> tuple[str, ...]:
+        """Ids of the present cubes of one colour, in world order."""
+        out = self._by_colour.get(colour)
+        if out is None:
+            out = self._by_colour[colour] = tuple(c.id for c in self.cube_objs if c.color == colour)
+        return out
+
+    def present_of_type(self, type_: str) -> tuple[str, ...]:
+        """Ids of the objects of one type that are there from the start, in world order."""
+        out = self._by_type.get(type_)
+        if out is None:
+            out = self._by_type[type_] = tuple(x.id for x in self.world.objects
+                                               if x.type == type_ and x.arrives_at_ms is None)
+        return out
+
+    @cached_property
+    def _by_colour(self) -> dict[str | None, tuple[str, ...]]:
+        return {}
+
+    @cached_property
+    def _by_type(self) -> dict[str, tuple[str, ...]]:
+        return {}
+
     def set_size(self, sym: Symbol) -> int:
         n = self._set_sizes.get(sym)
         if n is None:
@@ -196,6 +224,8 @@ class PhraseLexicon:
         #: The words as one string (its hash is cached), never equal to a single word of the relation cache.
         self.key = "\x00" + "\x1f".join(self.words)
         self._memo: dict[str, list[str]] = {}
+        self._base: dict[Symbol, frozenset[str]] = {}
+        self._base_world: World | None = None
         self.anchors = anchors
         self.lexicon = lexicon
         self.cache = cache
@@ -210,6 +240,24 @@ class PhraseLexicon:
             if out is None:
                 out = self.cache[key] = self._features(prop)
             self._memo[prop] = out
+        return out
+
+    def base_features(self, sym: Symbol, world: World) -> frozenset[str]:
+        """A new candidate's own features: its kind and group and the learned-lexicon features of its
+        properties (an object's type and colour from ``world``). Kept per symbol for this phrase (the
+        candidates of every child combination share most symbols) and shared: callers must not modify it."""
+        if world is not self._base_world:
+            self._base, self._base_world = {}, world
+        out = self._base.get(sym)
+        if out is None:
+            feats = {f"k={sym.kind}", f"g={sym.group}"}
+            props = lexical_properties(sym)
+            if sym.kind == "object" and sym.id in world:
+                o = world.get(sym.id)
+                props = props + [f"ot={o.type}"] + ([f"oc={o.color}"] if o.color else [])
+            for prop in props:
+                feats.update(self.features(prop))
+            out = self._base[sym] = frozenset(feats)
         return out
 
     def _features(self, prop: str) -> list[str]:
@@ -299,16 +347,7 @@ class Generator:
     def add(self, sym: Symbol, feats: Iterable[str], sources: dict[str, Source] | None = None) -> Candidate:
         c = self.out.get(sym)
         if c is None:
-            c = Candidate(sym)
-            self.out[sym] = c
-            c.feats.add(f"k={sym.kind}")
-            c.feats.add(f"g={sym.group}")
-            props = lexical_properties(sym)
-            if sym.kind == "object" and sym.id in self.world:
-                o = self.world.get(sym.id)
-                props = props + [f"ot={o.type}"] + ([f"oc={o.color}"] if o.color else [])
-            for prop in props:
-                c.feats.update(self.plex.features(prop))
+            c = self.out[sym] = Candidate(sym, set(self.plex.base_features(sym, self.world)))
         c.feats.update(feats)
         if sources:
             c.sources.update(sources)
@@ -337,8 +376,7 @@ class Generator:
             feats.append("c:tgt1")
         o_ = self.world.get(oid)
         if o_.is_cube and self.ptype == "NP":
-            same_t = [c.id for c in self.world.present_cubes]
-            same_c = [c for c in same_t if self.world.get(c).color == o_.color]
+            same_c = self.wf.cubes_of_colour(o_.color)
             for sib in self.siblings:  # "the green cube [on the left]" with the PP under the verb
                 if sib.symbol.group in (RELATION, REGION) and not (
                         isinstance(sib.symbol.get("ref"), Symbol) and sib.symbol["ref"] == sym):
@@ -362,7 +400,7 @@ class Generator:
                 feats.append("c:other1_t")
         if self.world.get(oid).is_cube and not self.world.get(oid).arrives_at_ms:
             colour = self.world.get(oid).color
-            same_c = [c.id for c in self.world.present_cubes if c.color == colour]
+            same_c = self.wf.cubes_of_colour(colour)
         else:
             same_c = None
         for s in self.desc:
@@ -377,7 +415,7 @@ class Generator:
                 if s.depth > 2:
                     continue
                 o = self.world.get(oid)
-                among_t = [x.id for x in self.world.objects if x.type == o.type and x.arrives_at_ms is None]
+                among_t = self.wf.present_of_type(o.type)
                 ok = satisfies(self.world, oid, s.symbol, among_t)
                 feats.append(f"a:{'sat' if ok else 'uns'}:{s.symbol.kind}")
                 if same_c is not None and len(same_c) > 1:
@@ -586,7 +624,7 @@ class Generator:
         objs = objs[:6]
         if not objs and self.is_root and self.ptype != "VP":
             # A verbless command ("red in left bin"): the root's own words describe the object.
-            own = [Symbol.obj(c.id) for c in self.world.present_cubes]
+            own = [Symbol.obj(c.id) for c in self.wf.cube_objs]
             own += [Symbol.make("all", colour=c) for c in self.world.colours] + [Symbol.make("all", type="cube")]
             objs = [Source(o, "own", 0, self.ptype, "own", self.span) for o in own
                     if self.adm is None or o.kind != "object" or self.adm.allows_object(self.world, o.id)]
@@ -641,16 +679,25 @@ class Generator:
                     out.append(replace(o, symbol=o.symbol.replace(rel=r.symbol), alt=True))
             elif o.symbol.kind == "object" and relations:
                 me = self.world.get(o.symbol.id)
-                for c in self.world.present_cubes:
+                for c in self.wf.cube_objs:
                     if c.id != me.id and c.color == me.color:
                         out.append(replace(o, symbol=Symbol.obj(c.id), alt=True))
         return out
 
     def agreement(self, role: str, cube: str, span: tuple[int, int], before: tuple[int, int] | None) -> list[str]:
         """Whether ``cube`` satisfies the relations said after its phrase (and before ``before``, the next
-        argument's phrase): "the red block [in front] on the red block [at the back]"."""
+        argument's phrase): "the red block [in front] on the red block [at the back]". Kept per arguments
+        (the sources do not change during generation) and shared: callers must not modify it."""
+        memo = self.__dict__.setdefault("_agreement_memo", {})
+        key = (role, cube, span, before)
+        out = memo.get(key)
+        if out is None:
+            out = memo[key] = self._agreement(role, cube, span, before)
+        return out
+
+    def _agreement(self, role: str, cube: str, span: tuple[int, int], before: tuple[int, int] | None) -> list[str]:
         me = self.world.get(cube)
-        same_c = [c.id for c in self.world.present_cubes if c.color == me.color]
+        same_c = self.wf.cubes_of_colour(me.color)
         out = []
         for x in self.desc:
             if x.depth > 2 or x.symbol.group not in (RELATION, REGION) or x.span[0] < span[1] - 1:
@@ -674,7 +721,7 @@ class Generator:
             if r.symbol.kind != "on" or not isinstance(ref, Symbol) or ref.kind != "object":
                 continue
             me = self.world.get(ref.id)
-            for c in self.world.present_cubes:
+            for c in self.wf.cube_objs:
                 if c.id != me.id and c.color == me.color:
                     out.append(replace(r, symbol=region_sym("on", c.id), alt=True))
         return out
@@ -686,7 +733,7 @@ class Generator:
             f.append(f"act:o_path={o.path}")
         if o.pronoun:
             f.append("act:o_pronoun")
-        if any(x.pronoun and x.depth == 1 and x.symbol.group in (OBJECT, SET) for x in self.desc) and not o.pronoun:
+        if self._pronoun_below and not o.pronoun:
             f.append("act:antecedent_for_pronoun")  # the object comes from elsewhere while "it" stands here
         if o.phrase == "own" and o.symbol.kind == "object":
             f += [f"own:{x}" for x in self.wf.object_feats[o.symbol.id] if x.startswith(("oc=", "ot="))]
@@ -704,8 +751,7 @@ class Generator:
                 f += self.agreement("r", ref.id, r.span, None)
             if r.alt:
                 f.append("act:r_alt")
-        if any(x.symbol.group == RELATION and isinstance(x.symbol.get("ref"), Symbol) and x.symbol["ref"] == o.symbol
-               for x in self.desc):
+        if o.symbol in self._relation_refs:
             f.append("act:o_is_relref")
         if o.symbol.kind == "object" and o.symbol.id in self.world:
             f += [f"act:o_{x}" for x in self.wf.object_feats[o.symbol.id] if x.startswith("sp:") and
@@ -756,6 +802,17 @@ class Generator:
         if o.phrase == "ctx":
             f.append("act:o_ctx")
         return f
+
+    @cached_property
+    def _pronoun_below(self) -> bool:
+        """A pronoun child grounded to an object or set ("it", "them")."""
+        return any(x.pronoun and x.depth == 1 and x.symbol.group in (OBJECT, SET) for x in self.desc)
+
+    @cached_property
+    def _relation_refs(self) -> set[Symbol]:
+        """The reference objects of the relations below."""
+        return {x.symbol["ref"] for x in self.desc
+                if x.symbol.group == RELATION and isinstance(x.symbol.get("ref"), Symbol)}
 
     def instructions(self) -> None:
         made = self.actions()

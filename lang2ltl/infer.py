@@ -23,6 +23,7 @@ log-probability; the beam width bounds them per phrase.
 from __future__ import annotations
 
 import heapq
+import itertools
 import math
 import time
 from dataclasses import dataclass, field
@@ -97,10 +98,14 @@ def kbest_assignments(logits: np.ndarray, k: int, log_count: np.ndarray | None =
     n = len(logits)
     z = np.asarray(logits, dtype=float)
     zl = z.tolist()  # Python floats: the same doubles, without numpy scalar overhead
-    const = float(sum(log_sigmoid(-x) for x in zl))
-    order = np.argsort(-z, kind="stable").tolist()
+    # sum of log_sigmoid(-x), inlined (the same expressions, in the same order)
+    log1p, exp = math.log1p, math.exp
+    const = float(sum(-log1p(exp(x)) if x < 0 else -x - log1p(exp(-x)) for x in zl))
+    # np.argsort(-z, kind="stable") and np.cumsum(z[order]) in Python: descending with ties in index order
+    # (a reversed sort is stable), and the same sequential additions.
+    order = sorted(range(n), key=zl.__getitem__, reverse=True)
     zs = [zl[i] for i in order]
-    prefix = np.concatenate([[0.0], np.cumsum(z[order])]).tolist()
+    prefix = [0.0, *itertools.accumulate(zs)]
     if log_count is None:
         priors = [0.0] * (n + 1)
     else:
@@ -146,6 +151,8 @@ class Grounder:
         self._phrase_cache: dict[tuple[str, ...], tuple] = {}
         self._adm_cache: dict[tuple, Admissible] = {}
         self._rank: tuple[dict[str, int], np.ndarray] | None = None
+        self._rule_fixed: dict[str, list[list[int]]] = {}
+        self._rule_row: tuple[np.ndarray, list[float]] | None = None
         self.factor_evaluations = 0
 
     @property
@@ -248,7 +255,7 @@ class Grounder:
         return hyps
 
     def _phrase_scores(self, ling: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-        """The phrase's feature ids, its row ``W[L].sum(0)`` reindexed by feature rank (:meth:`_sym_rank`) and its
+        """The phrase's feature ids, its row ``W[L].sum(0)`` indexed by feature rank (:meth:`_sym_rank`) and its
         count log-probabilities, cached by its linguistic features (the arrays are shared: callers must not
         modify them)."""
         hit = self._phrase_cache.get(ling)
@@ -256,18 +263,19 @@ class Grounder:
             if len(self._phrase_cache) > 4096:
                 self._phrase_cache.clear()
             ling_ids = self.model.ling_ids(ling)
-            row = self.model.phrase_row(ling_ids)[self._sym_rank()[1]]
+            # Position 0 stands for "no such feature" (never gathered): ranks start at 1.
+            row = np.concatenate([[0.0], self.model.phrase_row(ling_ids)[self._sym_rank()[1]]])
             log_count = self.model.count_logprobs(ling_ids) if self.model.count_W is not None else None
             hit = self._phrase_cache[ling] = (ling_ids, row, log_count)
         return hit
 
     def _sym_rank(self) -> tuple[dict[str, int], np.ndarray]:
-        """Each symbol feature's rank in name order, and the feature index of each rank: a phrase row
-        reindexed by rank sums a candidate's features in sorted-name order, as :meth:`Model.logits` does
+        """Each symbol feature's rank in name order (from 1), and the feature index of each rank: a phrase
+        row indexed by rank sums a candidate's features in sorted-name order, as :meth:`Model.logits` does
         with ``sorted(feats)``, while sorting small integers instead of strings."""
         if self._rank is None:
             names = sorted(self.model.sym)
-            self._rank = ({f: r for r, f in enumerate(names)},
+            self._rank = ({f: r for r, f in enumerate(names, 1)},
                           np.array([self.model.sym[f] for f in names], dtype=np.int64))
         return self._rank
 
@@ -285,8 +293,7 @@ class Grounder:
         fams = {}
         instruction = None
         for fam, rules in RULE_FAMILIES.items():
-            feats = [[f"rule={r}", f"rulefam={fam}"] + plex.features(r) for r in rules]
-            z = self.model.rule_logits(ling_ids, feats)
+            z = self._rule_logits(fam, rules, ling_ids, plex)
             p = 1 / (1 + np.exp(-z))
             if fam == "kind" and p.size:
                 instruction = float(max(pr for r, pr in zip(rules, p) if r in INSTRUCTION_KINDS))
@@ -294,6 +301,33 @@ class Grounder:
                 fams[fam] = frozenset(r.split("=", 1)[1] for r, pr in zip(rules, p) if pr >= RULE_ADMIT)
         return Admissible(fams.get("colour"), fams.get("type"),
                           None if "kind" not in fams else fams["kind"] | _ALWAYS_KINDS, instruction)
+
+    def _rule_logits(self, fam: str, rules: Sequence[str], ling_ids: np.ndarray, plex: PhraseLexicon) -> np.ndarray:
+        """``model.rule_logits(ling_ids, [[f"rule={r}", f"rulefam={fam}"] + plex.features(r) for r in rules])``,
+        bit-identical: the same weights added left to right from the integer 0, with the ids of the two
+        fixed features looked up once per grounder and the phrase's row summed once per phrase."""
+        m = self.model
+        if m.rule_W is None or m.rule_W.size == 0:
+            return np.zeros(len(rules))
+        if self._rule_row is None or self._rule_row[0] is not ling_ids:
+            row = m.rule_W[ling_ids].sum(axis=0) if ling_ids.size else np.zeros(m.rule_W.shape[1])
+            self._rule_row = (ling_ids, row.tolist())
+        row = self._rule_row[1]
+        get = m.rule_sym.get
+        fixed = self._rule_fixed.get(fam)
+        if fixed is None:
+            fixed = self._rule_fixed[fam] = [[i for i in map(get, (f"rule={r}", f"rulefam={fam}")) if i is not None]
+                                             for r in rules]
+        out = []
+        for r, ids in zip(rules, fixed):
+            acc = 0
+            for i in ids:
+                acc = acc + row[i]
+            for i in map(get, plex.features(r)):
+                if i is not None:
+                    acc = acc + row[i]
+            out.append(acc)
+        return np.array(out)
 
     # -------------------------------------------------------------- whole monologues
     def ground(self, parse: Parse, world: World) -> tuple[Groundings, list[SentenceResult]]:
@@ -332,24 +366,38 @@ _ALWAYS_KINDS = frozenset({"pick", "place"})
 
 
 def _ranked_logits(row: np.ndarray, rank_of: dict[str, int], cands: Sequence[Candidate]) -> np.ndarray:
-    """``Model.logits(row', [sorted(c.feats) for c in cands])`` where ``row`` is ``row'`` reindexed by
-    feature rank (:meth:`Grounder._sym_rank`): bit-identical, the same values summed in the same order.
-    Candidates are grouped by their number of known features and each group is summed row-wise (numpy
-    sums a row of a 2-D gather exactly as the same 1-D slice)."""
+    """``Model.logits(row', [sorted(c.feats) for c in cands])`` where ``row[r]`` is ``row'`` of the feature
+    of rank ``r`` (:meth:`Grounder._sym_rank`; ``row[0]`` is never read): bit-identical, the same values
+    summed in the same order. Candidates are grouped by their number of known features and each group is
+    summed row-wise (numpy sums a row of a 2-D gather exactly as the same 1-D slice)."""
     if not cands:
         return np.zeros(0)
     get = rank_of.get
     by_len: dict[int, tuple[list[int], list[int]]] = {}
     for k, c in enumerate(cands):
-        rs = sorted([r for r in map(get, c.feats) if r is not None])
+        rs = sorted(filter(None, map(get, c.feats)))  # unknown features map to None, none to rank 0
         n = len(rs)
         if n:
             ks, flat = by_len.setdefault(n, ([], []))
             ks.append(k)
             flat.extend(rs)
     out = np.zeros(len(cands))
-    for n, (ks, flat) in by_len.items():
-        out[ks] = np.add.reduce(row[np.asarray(flat, dtype=np.int64).reshape(len(ks), n)], axis=1)
+    if not by_len:
+        return out
+    # One gather for all groups; each group's (contiguous) block is then summed row-wise.
+    ks_all: list[int] = []
+    flat_all: list[int] = []
+    for ks, flat in by_len.values():
+        ks_all += ks
+        flat_all += flat
+    vals = row[flat_all]
+    parts = []
+    pos = 0
+    for n, (ks, _) in by_len.items():
+        end = pos + len(ks) * n
+        parts.append(np.add.reduce(vals[pos:end].reshape(len(ks), n), axis=1))
+        pos = end
+    out[ks_all] = parts[0] if len(parts) == 1 else np.concatenate(parts)
     return out
 
 
