@@ -18,7 +18,6 @@ of :func:`sim.layout.random_world`.
 """
 from __future__ import annotations
 
-import math
 import re
 from typing import Sequence
 
@@ -67,7 +66,7 @@ def task_world(task: str, seed: int, text: str | None = None) -> World:
     """
     import numpy as np
 
-    from sim.layout import BIN_POSITIONS, MIN_SPACING, SAMPLE_X, SAMPLE_Y_ABS, _COLOUR_IDS
+    from sim.layout import BIN_POSITIONS, cube_id, sample_positions
     if task not in MONOLOGUES:
         raise ValueError(f"unknown task {task!r}; known: {', '.join(TASKS)}")
     counts = dict(COLOUR_COUNTS[task])
@@ -90,21 +89,12 @@ def task_world(task: str, seed: int, text: str | None = None) -> World:
     else:
         side = +1 if rng.random() < 0.5 else -1
         plan = [(c, side) for c in counts for _ in range(counts[c])]
-    positions: list[tuple[float, float]] = []
+    positions = sample_positions(rng, [side for _, side in plan])
     objects = []
     seen: dict[str, int] = {}
-    for colour, side in plan:
-        for _ in range(10_000):
-            x = float(rng.uniform(*SAMPLE_X))
-            y = side * float(rng.uniform(*SAMPLE_Y_ABS))
-            if all(math.hypot(x - px, y - py) >= MIN_SPACING for px, py in positions):
-                positions.append((round(x, 4), round(y, 4)))
-                break
-        else:  # pragma: no cover - the region holds far more than these counts
-            raise ValueError(f"cannot place {len(plan)} cubes {MIN_SPACING} m apart")
+    for (colour, _), (x, y) in zip(plan, positions):
         seen[colour] = seen.get(colour, 0) + 1
-        x, y = positions[-1]
-        objects.append({"id": f"{_COLOUR_IDS.get(colour, colour[0])}{seen[colour]}", "type": "cube",
+        objects.append({"id": cube_id(colour, seen[colour]), "type": "cube",
                         "color": colour, "position": [x, y, CUBE_SIZE / 2]})
     if task == "sorting":
         objects += [{"id": b, "type": "bin", "position": list(p)} for b, p in BIN_POSITIONS.items()]

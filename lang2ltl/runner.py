@@ -54,7 +54,7 @@ from .replan import GoalKey, Rebased, goal_holds, goal_key, rebase
 from .report import sentence_in_words, spec_size
 from .robot import ActionRecord, ClosedLoop, Diverged, SkillFailed
 from .task import HandoverNeeded
-from .world import TABLE, World
+from .world import TABLE, World, describe_support
 
 logger = logging.getLogger(__name__)
 
@@ -369,10 +369,10 @@ class Episode:
         rebased = rebase(self.task_full, scene, self.achieved)
         self._track_adjustments(rebased)
         out = solve_task(rebased.task, max_losses=self.options.max_losses)
-        kept = [f"{c} stays {_words(w, self.world)}: that goal was achieved before it was withdrawn (executed "
+        kept = [f"{c} stays {describe_support(w, self.world)}: that goal was achieved before it was withdrawn (executed "
                 "actions are not undone)" for c, w in rebased.frozen.items() if self.adjust_seen.get(c) != w]
         self.adjust_seen.update(rebased.frozen)
-        for line in kept + rebased.dropped + [f"{c}: put back {_words(w, self.world)} (its instruction was "
+        for line in kept + rebased.dropped + [f"{c}: put back {describe_support(w, self.world)} (its instruction was "
                                               "withdrawn while it was held)" for c, w in rebased.put_down.items()]:
             self.observer.note(line)
         self._record_controller(out, why, canonical=False, rebased=rebased)
@@ -514,8 +514,8 @@ class Episode:
         for cube, support in self.adjust.items():
             expected[cube] = support
         expected = {c: s for c, s in expected.items() if c in state}
-        mismatches = [f"{c}: predicted {_words(expected.get(c), self.world)}, "
-                      f"the scene has {_words(s, self.world)}"
+        mismatches = [f"{c}: predicted {describe_support(expected.get(c), self.world)}, "
+                      f"the scene has {describe_support(s, self.world)}"
                       for c, s in sorted(state.items()) if expected.get(c) != s]
         task_failures = [p for p in self.sim.check_tasks(expected) if not any(p.startswith(f"{c}:") for c in state
                                                                               if expected.get(c) != state[c])]
@@ -633,18 +633,6 @@ def achieved_keys(loop: ClosedLoop) -> set[GoalKey]:
         elif goal_holds(g, state):
             out.add(goal_key(g))
     return out
-
-
-def _words(support: str | None, world: World) -> str:
-    if support is None:
-        return "nothing"
-    if support == TABLE:
-        return "on the table"
-    if support == "lost" or support.startswith("held:"):
-        return support
-    if support in world and world.get(support).is_bin:
-        return f"in {support}"
-    return f"on {support}"
 
 
 # --------------------------------------------------------------------------- run directories

@@ -512,6 +512,19 @@ class SpatialFacts:
         return [c.id for c in self.world.present_cubes if self.bin_of(c.id) == bin_id]
 
 
+def describe_support(support: str | None, world: World) -> str:
+    """A support (final-state value) in words for messages: "in left_bin", "on r1", "on the table"."""
+    if support is None:
+        return "nothing"
+    if support == TABLE:
+        return "on the table"
+    if support == "lost" or support.startswith("held:"):
+        return support
+    if support in world and world.get(support).is_bin:
+        return f"in {support}"
+    return f"on {support}"
+
+
 def final_state_problems(world: World, state: Mapping[str, str]) -> list[str]:
     """Why ``state`` is not a final-state mapping of ``world`` (empty when it is).
 

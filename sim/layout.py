@@ -38,6 +38,27 @@ _COLOUR_IDS = {"red": "r", "green": "g", "blue": "b", "yellow": "y", "orange": "
                "white": "w", "black": "k", "pink": "i", "brown": "n", "gray": "a"}
 
 
+def sample_positions(rng: np.random.Generator, sides: Sequence[int]) -> list[tuple[float, float]]:
+    """Table positions [m] for cubes on the given sides (+1 left, -1 right), in order, each
+    uniform in the sampled region and at least :data:`MIN_SPACING` from the earlier ones."""
+    positions: list[tuple[float, float]] = []
+    for side in sides:
+        for _ in range(10_000):
+            x = float(rng.uniform(*SAMPLE_X))
+            y = side * float(rng.uniform(*SAMPLE_Y_ABS))
+            if all(math.hypot(x - px, y - py) >= MIN_SPACING for px, py in positions):
+                positions.append((round(x, 4), round(y, 4)))
+                break
+        else:  # pragma: no cover - the region holds far more than the default counts
+            raise ValueError(f"cannot place {len(sides)} cubes {MIN_SPACING} m apart")
+    return positions
+
+
+def cube_id(colour: str, k: int) -> str:
+    """The id of the ``k``-th (from 1) cube of ``colour`` in generated worlds: ``r1``, ``b2``."""
+    return f"{_COLOUR_IDS.get(colour, colour[0])}{k}"
+
+
 def random_world(task: str, seed: int, n_cubes: int | None = None,
                  colours: Sequence[str] | None = None) -> World:
     """A seeded random world for ``task`` (``"sorting"`` or ``"stacking"``).
@@ -63,21 +84,12 @@ def random_world(task: str, seed: int, n_cubes: int | None = None,
     rng.shuffle(sides)
     if n >= 2 and len(set(sides)) < 2:
         sides[-1] = -sides[0]
-    positions: list[tuple[float, float]] = []
-    for side in sides:
-        for _ in range(10_000):
-            x = float(rng.uniform(*SAMPLE_X))
-            y = side * float(rng.uniform(*SAMPLE_Y_ABS))
-            if all(math.hypot(x - px, y - py) >= MIN_SPACING for px, py in positions):
-                positions.append((round(x, 4), round(y, 4)))
-                break
-        else:  # pragma: no cover - the region holds far more than the default counts
-            raise ValueError(f"cannot place {n} cubes {MIN_SPACING} m apart")
+    positions = sample_positions(rng, sides)
     counts: dict[str, int] = {}
     objects = []
     for colour, (x, y) in zip(cube_colours, positions):
         counts[colour] = counts.get(colour, 0) + 1
-        objects.append({"id": f"{_COLOUR_IDS.get(colour, colour[0])}{counts[colour]}", "type": "cube",
+        objects.append({"id": cube_id(colour, counts[colour]), "type": "cube",
                         "color": colour, "position": [x, y, CUBE_SIZE / 2]})
     if task == "sorting":
         for bid, pos in BIN_POSITIONS.items():
@@ -167,5 +179,5 @@ def world_from_state(world: World, positions: Mapping[str, Sequence[float]], sup
     return parse_world(out.to_json(), "<exported scene>")
 
 
-__all__ = ["random_world", "default_table_position", "world_from_state", "BIN_POSITIONS", "GRID",
-           "MIN_SPACING"]
+__all__ = ["random_world", "sample_positions", "cube_id", "default_table_position", "world_from_state",
+           "BIN_POSITIONS", "GRID", "MIN_SPACING"]

@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING, Mapping
 
 import numpy as np
 
-from lang2ltl.world import ARMS, BIN_WALL_HEIGHT, TABLE, World
+from lang2ltl.world import ARMS, BIN_WALL_HEIGHT, TABLE, World, describe_support
 
 from .geometry import BIN_FLOOR_THICKNESS, TABLE_HALF
 
@@ -119,7 +119,8 @@ def check_tasks(ctx: "SkillContext", expected: Mapping[str, str]) -> list[str]:
             continue  # never arrived in this episode
         got = state[cube]
         if got != want:
-            problems.append(f"{cube}: expected {_describe(want, ctx.world)}, found {_describe(got, ctx.world)}")
+            problems.append(f"{cube}: expected {describe_support(want, ctx.world)}, "
+                            f"found {describe_support(got, ctx.world)}")
             continue
         if want in ctx.index.cube_size:
             pc, pt = ctx.cube_world(cube), ctx.cube_world(want)
@@ -129,11 +130,3 @@ def check_tasks(ctx: "SkillContext", expected: Mapping[str, str]) -> list[str]:
     return problems
 
 
-def _describe(support: str, world: World) -> str:
-    if support == TABLE:
-        return "on the table"
-    if support == "lost" or support.startswith("held:"):
-        return support
-    if support in world and world.get(support).is_bin:
-        return f"in {support}"
-    return f"on {support}"

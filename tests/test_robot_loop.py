@@ -11,6 +11,7 @@ from lang2ltl.groundings import sentence
 from lang2ltl.pipeline import evaluate
 from lang2ltl.robot import ClosedLoop, Diverged, SkillFailed
 from lang2ltl.world import parse_world
+from sim.events import Event  # the sim's own event record (a light module: no physics)
 
 WORLD = parse_world({"objects": [
     {"id": "r1", "type": "cube", "color": "red", "position": [-0.05, 0.20, 0.02]},
@@ -29,15 +30,6 @@ class Result:
     sim_ms: float = 1000.0
     wall_ms: float = 1.0
     retries: int = 0
-
-
-@dataclass
-class Event:
-    kind: str
-    at_ms: float
-    object: str | None = None
-    arm: str | None = None
-    detail: str = ""
 
 
 @dataclass

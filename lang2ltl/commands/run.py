@@ -11,6 +11,8 @@ import argparse
 import sys
 from typing import Any
 
+from . import video_size
+
 HELP = "run instructions end to end on the simulated Baxter: ground, synthesize, check, execute in the loop, judge"
 
 _EPILOG = """\
@@ -57,15 +59,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="longest episode in simulated seconds; later arrivals never happen (default 600)")
     p.add_argument("--weld-fallback", action="store_true", help="allow the simulator's weld grasp fallback")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-
-
-def _size(text: str) -> tuple[int, int]:
-    from lang2ltl.errors import BadInput
-    try:
-        w, h = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise BadInput(f"--size {text!r}: expected WIDTHxHEIGHT, e.g. 480x360") from None
-    return w, h
 
 
 def _writable(path: str, what: str) -> None:
@@ -121,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
 
     validate_geometry(world, source)  # before anything moves: an unreachable cube is bad input
     faults = tuple(load_faults(args.faults, world)) if args.faults else ()
-    width, height = _size(args.size)
+    width, height = video_size(args.size)
     if args.video:
         _writable(args.video, "video")
         VideoConfig(args.video, width=width, height=height, fps=args.fps, render_every=args.render_every).check()

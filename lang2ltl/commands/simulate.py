@@ -13,6 +13,8 @@ import argparse
 import sys
 from typing import Any
 
+from . import video_size
+
 HELP = "execute an ACTIONS list on the simulated Baxter (optionally with faults, video and a JSON report)"
 
 
@@ -40,15 +42,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--expect", metavar="STATE.json",
                         help="expected final state; its mismatches and task checks fail the run (exit 4)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-
-
-def _size(text: str) -> tuple[int, int]:
-    from lang2ltl.errors import BadInput
-    try:
-        w, h = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise BadInput(f"--size {text!r}: expected WIDTHxHEIGHT, e.g. 480x360") from None
-    return w, h
 
 
 def _check_output(path: str) -> None:
@@ -102,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
     if args.video or args.contact_sheet:
         if not args.video:
             raise BadInput("--contact-sheet needs --video")
-        w, h = _size(args.size)
+        w, h = video_size(args.size)
         video = VideoConfig(args.video, camera=args.camera, width=w, height=h, fps=args.fps,
                             render_every=args.render_every, contact_sheet=args.contact_sheet)
         video.check()
