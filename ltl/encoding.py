@@ -15,7 +15,7 @@ init and trans.
 from __future__ import annotations
 
 import logging
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any, Callable, Iterable, Mapping, Sequence
 
 from .formula import (Add, And, Bit, Compare, Const, Formula, Iff, Implies, IntVar, Not, Num, Or, Var,
                       Xor, iter_nodes, to_infix)
@@ -203,6 +203,33 @@ class Encoding:
         if BACKEND == "cudd":
             return self.bdd._swap(u, self.prime_map)
         return self.bdd.let(self.prime_map, u)  # pragma: no cover
+
+    def primer(self) -> Callable[[BDDNode], BDDNode]:
+        """A function that does what :meth:`prime` does, as fast as the current order allows.
+
+        CUDD's variable swap rebuilds its argument through a table local to the call, so
+        nothing carries over from one call to the next. When every current bit sits
+        directly above its next bit, ``exists pre. u & (pre <-> post)`` is the same BDD, is
+        computed through CUDD's shared cache, and measured about twice as fast on the
+        compiler's specs; the equivalence relation then has three nodes per bit. After
+        sifting has pulled pairs apart it grows (20,000 nodes for GenBuf 20, where it is 17
+        times slower than the swap), so then the swap is returned. The result is exact
+        either way; only the speed depends on the order, so a caller that lets the order
+        change should ask again.
+        """
+        if BACKEND != "cudd" or not self.pre:
+            return self.prime
+        bdd = self.bdd
+        if any(bdd.level_of_var(b) + 1 != bdd.level_of_var(b + "'") for b in self.pre):
+            return self.prime
+        eq = bdd.true
+        for b in reversed(self.pre):
+            eq &= bdd.apply("equiv", bdd.var(b), bdd.var(b + "'"))
+        pre = self.pre
+
+        def prime(u: BDDNode) -> BDDNode:
+            return and_exists(u, eq, pre)
+        return prime
 
     def unprime(self, u: BDDNode) -> BDDNode:
         """``u`` over next bits, moved to current bits (``u`` must not mention current bits)."""

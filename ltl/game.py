@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any, Collection
 
 from .encoding import BDDNode, Encoding, and_exists, or_forall
@@ -58,9 +59,28 @@ class Game:
     def cox_moves(self, target: BDDNode) -> tuple[BDDNode, BDDNode]:
         """:meth:`cox` and the ``(state, next input)`` pairs that have a move into ``target``
         (``exists y'. sys_trans & target``), which strategy extraction reuses."""
-        enc = self.enc
-        moves = and_exists(self.sys_trans, target, enc.post_out)
-        return or_forall(~self.env_trans, moves, enc.post_in), moves
+        moves = self.moves_into(target)
+        return self.forced(moves), moves
+
+    def moves_into(self, target: BDDNode) -> BDDNode:
+        """The ``(state, next input)`` pairs with a move into ``target``: ``exists y'. sys_trans & target``.
+
+        Existential quantification distributes over ``|``, so the moves into a union are
+        the union of the moves into its parts; :func:`ltl.fixpoint.solve` builds its
+        targets that way, part by part, instead of quantifying over the whole union."""
+        return and_exists(self.sys_trans, target, self.enc.post_out)
+
+    def forced(self, moves: BDDNode) -> BDDNode:
+        """States where every next input the environment may choose has a move in ``moves``:
+        ``forall x'. env_trans -> moves`` (``moves`` over current bits and next inputs)."""
+        return or_forall(~self.env_trans, moves, self.enc.post_in)
+
+    @cached_property
+    def env_live_split(self) -> list[bool]:
+        """Per environment goal: it does not mention next outputs, so ``!E_i`` can be taken
+        out of ``exists y'`` (``exists y'. T & !E_i & X' == !E_i & exists y'. T & X'``)."""
+        post_out = set(self.enc.post_out)
+        return [not (self.bdd.support(e) & post_out) for e in self.env_live]
 
     def env_pre(self, target: BDDNode) -> BDDNode:
         """States from which the environment can force the next transition into ``target``.

@@ -44,11 +44,16 @@ class Strategy:
         self.bdd = game.bdd
         self.winning = iterates.z
         enc, bdd = self.enc, self.bdd
-        found = [iterates.entries(game, j) for j in range(len(game.sys_live))]
-        #: per goal, the (moves, target) entries in priority order
-        self.entries: list[list[tuple[BDDNode, BDDNode]]] = [[(moves, aim) for _, aim, moves in e] for e in found]
-        #: per goal, the ``x`` of each entry (same order), for :meth:`explicit_moves`
-        self._xs: list[list[BDDNode]] = [[x for x, _, _ in e] for e in found]
+        self._iterates = iterates
+        #: per goal, the ``x`` of each entry in priority order, for :meth:`explicit_moves`
+        self._xs: list[list[BDDNode]] = [iterates.xs(game, j) for j in range(len(game.sys_live))]
+        # Per goal, the moves and the targets of each entry (same order), built when first
+        # needed (an explicit controller mostly does without them), except the moves the
+        # fixpoint could not record: those are recomputed now, while the caller may let
+        # CUDD sift (see ltl.synthesis).
+        self._moves: dict[int, list[BDDNode]] = {
+            j: [moves for _, moves in iterates.entries(game, j)]
+            for j in range(len(game.sys_live)) if not iterates.has_moves(j)}
         self._ys: dict[int, list[BDDNode]] = {}
         self._trans: BDDNode | None = None
         self._points: dict[Bits, tuple[BDDNode, bool, int | None, dict[int, bool]]] = {}
@@ -64,7 +69,14 @@ class Strategy:
 
     @property
     def num_goals(self) -> int:
-        return len(self.entries)
+        return len(self._xs)
+
+    def entries(self, j: int) -> list[tuple[BDDNode, BDDNode]]:
+        """Goal ``j``'s ``(moves, target)`` entries in priority order (see :class:`~ltl.fixpoint.Iterates`)."""
+        moves = self._moves.get(j)
+        if moves is None:
+            moves = self._moves[j] = [m for _, m in self._iterates.entries(self.game, j)]
+        return list(zip(moves, self._iterates.aims(self.game, j)))  # the aims are cached there
 
     def relation(self, j: int) -> BDDNode:
         """``S_j`` as one BDD over current and next bits (for export or inspection; the
@@ -73,7 +85,7 @@ class Strategy:
         bdd = self.bdd
         covered = bdd.false
         rel = bdd.false
-        for moves, aim in self.entries[j]:
+        for moves, aim in self.entries(j):
             new = moves & ~covered
             if new == bdd.false:
                 continue
@@ -130,7 +142,7 @@ class Strategy:
         bdd = self.bdd
         todo = restrict(bdd, cur, self.game.env_trans)
         rel = bdd.false
-        for moves, aim in self.entries[j]:
+        for moves, aim in self.entries(j):
             if todo == bdd.false:
                 break
             m = restrict(bdd, cur, moves) & todo

@@ -1,4 +1,5 @@
-"""Hypothesis strategies for small random GR(1) specs (Booleans only, state-based goals).
+"""Hypothesis strategies for small random GR(1) specs (Booleans only; goals are state-based
+unless ``transition_goals`` lets them mention next values, as slugs allows).
 
 Used by the differential tests against omega and by the checker's mutation tests. Each
 conjunct gets a label ``[sN]`` so cores can be compared by name.
@@ -28,7 +29,7 @@ def formulas(atoms: list[Formula], max_leaves: int = 5) -> st.SearchStrategy[For
 
 
 @st.composite
-def small_specs(draw, max_in: int = 4, max_out: int = 4) -> Spec:
+def small_specs(draw, max_in: int = 4, max_out: int = 4, transition_goals: bool = False) -> Spec:
     n_in = draw(st.integers(0, max_in))
     n_out = draw(st.integers(1, max_out))
     ins = [f"a{k}" for k in range(n_in)]
@@ -51,6 +52,6 @@ def small_specs(draw, max_in: int = 4, max_out: int = 4) -> Spec:
         sys_init=section(cur_all, 0, 2),
         env_trans=section(cur_all + nxt_in, 0, 2),
         sys_trans=section(cur_all + nxt_all, 0, 3),
-        env_liveness=section(cur_all, 0, 2),
-        sys_liveness=section(cur_all, 0, 2),
+        env_liveness=section(cur_all + nxt_all if transition_goals else cur_all, 0, 2),
+        sys_liveness=section(cur_all + nxt_all if transition_goals else cur_all, 0, 2),
     )

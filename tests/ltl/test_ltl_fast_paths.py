@@ -1,5 +1,10 @@
-"""The synthesizer's two shortcuts give the exact answers of the plain algorithm.
+"""The synthesizer's shortcuts give the exact answers of the plain algorithm.
 
+- ``solve`` computes each ``cox`` through the moves into the parts of its target
+  (``exists y'`` distributes over ``|``, and ``!E_i`` leaves it when it does not mention
+  next outputs), keeps the moves into ``Y'`` up to date layer by layer, and primes through
+  an equivalence relation while the order is fixed; its winning region, iterates, moves and
+  targets must be the BDDs of the textbook three-nested fixpoint with a monolithic ``cox``;
 - ``solve(first_cap=...)`` cuts each goal's first-round ``nu X`` loops short; the
   winning region and the recorded iterates must be the same BDDs as without the cap.
 - ``Strategy.explicit_moves`` finds a state's moves by listing its successors; they
@@ -11,7 +16,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from ltl.encoding import Encoding
-from ltl.fixpoint import solve
+from ltl.fixpoint import Iterates, solve
 from ltl.game import build_game
 from ltl.slugs import read_structuredslugs
 from ltl.spec import Spec
@@ -83,3 +88,117 @@ def test_listed_moves_on_a_hand_written_spec():
     sol = solve(game, reorder=None, first_cap=1)
     assert sol.realizable
     assert _reachable_moves_agree(Strategy(game, sol.iterates)) > 0
+
+
+def textbook(game):
+    """The plain algorithm: ``Z = nu Z. /\\_j mu Y. \\/_i nu X. cox((J_j & Z') | Y' | (!E_i & X'))``
+    with every ``nu X`` started from TRUE and ``cox`` on the whole target (``Game.cox_moves``),
+    then one pass at ``Z = W`` listing ``(x, moves, target)`` per ``(j, r, i)``. The ``Y``
+    loops stop when ``y`` is stable or covers ``z``, as :func:`solve` stops them."""
+    enc, bdd = game.enc, game.bdd
+
+    def goal_pass(z, j):
+        live = game.sys_live[j] & enc.prime(z)
+        y, entries = bdd.false, []
+        while True:
+            target = live | enc.prime(y)
+            y_next = y
+            for env_goal in game.env_live:
+                x = bdd.true
+                while True:
+                    aim = target | (enc.prime(x) & ~env_goal)
+                    pre, moves = game.cox_moves(aim)
+                    if pre & z == x:
+                        break
+                    x = pre & z
+                entries.append((x, moves, aim))
+                y_next |= x
+            stable = y_next == y or y_next == z
+            y = y_next
+            if stable:
+                return y, entries
+
+    z = bdd.true
+    while True:
+        z_next = z
+        for j in range(len(game.sys_live)):
+            z_next &= goal_pass(z, j)[0]
+        if z_next == z:
+            break
+        z = z_next
+    return z, [goal_pass(z, j)[1] for j in range(len(game.sys_live))]
+
+
+def assert_textbook_iterates(game, sol) -> None:
+    win, entries = textbook(game)
+    assert sol.winning == win
+    assert sol.realizable == game.init_ok(win)
+    its = sol.iterates
+    for split in (True, False):  # nothing recorded: moves recomputed from x, either way
+        again = Iterates(its.z, its.x, its.steps, split_cox=split)
+        for j, want in enumerate(entries):
+            assert not again.has_moves(j)
+            assert again.entries(game, j) == [(x, m) for x, m, _ in want]
+            assert again.aims(game, j) == [a for _, _, a in want]
+    for j, want in enumerate(entries):
+        assert its.has_moves(j)
+        assert its.entries(game, j) == [(x, m) for x, m, _ in want]
+        assert its.aims(game, j) == [a for _, _, a in want]
+
+
+@settings(max_examples=250, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@given(small_specs(transition_goals=True), st.booleans(), st.sampled_from([None, 1]), st.booleans())
+def test_both_cox_forms_give_the_textbook_fixpoint(spec: Spec, robotics: bool, cap, split: bool) -> None:
+    game = _game(spec, robotics)
+    sol = solve(game, reorder=None, early_stop=False, first_cap=cap, split_cox=split)
+    assert_textbook_iterates(game, sol)
+    if sol.realizable:
+        strategy = Strategy(game, sol.iterates)
+        want = textbook(game)[1]
+        for j in range(strategy.num_goals):
+            assert strategy.entries(j) == [(m, a) for _, m, a in want[j]]
+
+
+def test_env_goals_on_next_outputs_stay_inside_the_quantifier():
+    """``!E_i`` may only leave ``exists y'`` when it does not mention next outputs: here the
+    environment goal is ``y'`` (slugs' transition-based goals), so it must stay inside."""
+    spec = read_structuredslugs(TRANSITION_GOALS)
+    game = _game(spec, robotics=False)
+    assert game.env_live_split == [False, True]
+    sol = solve(game, reorder=None, early_stop=False, split_cox=True)
+    assert_textbook_iterates(game, sol)
+
+
+TRANSITION_GOALS = """
+[INPUT]
+a
+[OUTPUT]
+y
+w
+[SYS_TRANS]
+a -> (y' <-> !y)
+w' <-> (y & a)
+[ENV_LIVENESS]
+y' | !a
+a'
+[SYS_LIVENESS]
+w
+!a' | y'
+"""
+
+
+def test_primer_is_prime_and_falls_back_to_the_swap_when_pairs_separate():
+    spec = read_structuredslugs(ARM)
+    enc = Encoding(spec)
+    enc.bdd.configure(reordering=False)
+    bdd = enc.bdd
+    prime = enc.primer()
+    assert prime != enc.prime  # the pairs are adjacent as declared
+    u = (bdd.var("done") & ~bdd.var("grip")) | bdd.apply("xor", bdd.var("move"), bdd.var("grip"))
+    assert prime(u) == enc.prime(u) == bdd.let(enc.prime_map, u)
+    assert prime(bdd.true) == bdd.true and prime(bdd.false) == bdd.false
+    # move every next bit below all current bits: pairs no longer adjacent
+    from dd.cudd import reorder
+    reorder(bdd, {b: k for k, b in enumerate(enc.pre + enc.post)})
+    assert enc.primer() == enc.prime
+    assert prime(u) == enc.prime(u)  # still exact, only slower
