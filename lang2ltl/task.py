@@ -10,7 +10,8 @@ Rules for what the words leave open (README, "How instructions become goals"):
 * **Arm.** A named arm is used. Otherwise a goal continues with the arm that
   holds the cube from the previous goal on it; otherwise the arm that can
   reach both the cube and its destination, preferring the destination's side
-  (then the cube's side), and never an arm a ``never(arm(...))`` rule forbids.
+  (then the cube's side), and never an arm a ``never(arm(...))`` rule forbids, nor one a lasting
+  rule forbids to pick that cube (``never(pick(object=all(colour=red), arm=right))``).
   If neither reaches both, the task needs a handover, which is not supported:
   :class:`HandoverNeeded`.
 * **Order.** Goals on the same cube happen in the order they were said; the
@@ -452,6 +453,11 @@ def _finish(b: _Builder) -> list[Goal]:
     # Arms, in effective order, so a goal can continue with the arm holding its cube;
     # an arm the words rule out for good ("don't use your left hand") is never chosen.
     forbidden = {r.arms[0] for r in b.rules if r.action == "any" and r.until is None and r.arms}
+
+    def banned_for(cube: str) -> set[str]:
+        """Arms a lasting rule forbids to pick this cube ("keep your right hand off the red ones")."""
+        return forbidden | {a for r in b.rules if r.action in ("pick", "any") and r.until is None and r.arms
+                            and r.targets is None and (r.cubes is None or cube in r.cubes) for a in r.arms}
     position: dict[str, tuple[float, float, float]] = {c.id: c.position for c in w.cubes}
     for gi in order:
         g = b.goals[gi]
@@ -464,7 +470,7 @@ def _finish(b: _Builder) -> list[Goal]:
                 g["arm"] = w.get(cube).held_by
             else:
                 g["arm"] = _choose_arm(w, position[cube], _target_position(w, g["target"], position), cube,
-                                       g["ins"].label, forbidden)
+                                       g["ins"].label, banned_for(cube))
                 b.notes.append(f"{g['ins'].label.split(' ')[0]} {cube}: {g['arm']} arm "
                                f"(reaches {cube} and {g['target'] or 'hold'}, nearer the destination)")
         else:

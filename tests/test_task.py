@@ -132,3 +132,13 @@ def test_a_sentence_marker_orders_against_other_sentences_not_within_its_own():
     goals = {(g.cube, g.kind): g for g in t.goals}
     assert goals[("r1", "place")].after == ("g1",)        # after its own pick, by the same-cube rule
     assert goals[("b1", "place")].after == ("g1", "g2")   # "first": the earlier sentence waits
+
+
+def test_an_arm_banned_for_a_cube_is_not_chosen_to_pick_it():
+    """y1 is on the centre strip, so both arms reach it and its side would pick the left arm; "keep your
+    left hand off the yellow ones" makes the right arm pick it (and the place continues with it)."""
+    assert task(SORT, ["pick(y1)"]).goals[0].arm == "left"
+    t = task(SORT, ["pick(y1)", "place(y1, on(b2))"], ["never(pick(object=all(colour=yellow), arm=left))"])
+    assert [g.arm for g in t.goals] == ["right", "right"]
+    t = task(SORT, ["pick(y1)"], ["never(pick(object=all(colour=red), arm=left))"])  # a ban on other cubes
+    assert t.goals[0].arm == "left"
