@@ -10,7 +10,9 @@ takes the union of contradictory groundings:
   sentence that carried any, and empties the entity context;
 * ``correct(object=..., region=..., arm=...)`` ("no wait, on the blue cube
   instead", "I meant the right bin") replaces those parts of the most recent
-  instruction and keeps the rest; the corrected instruction becomes the context.
+  instruction and keeps the rest (a corrected object or arm also reaches the other instructions of
+  that sentence about the same cube: "take it and put it in the bin"); the corrected instruction
+  becomes the context.
 
 The grounder uses the context for anaphora features; the compiler uses the
 final context's instructions. Both call :func:`advance`, so they agree.
@@ -56,10 +58,17 @@ class Context:
     sentences_seen: int = 0
     #: Sentences whose correction or cancellation found nothing to act on.
     unresolved: tuple[int, ...] = ()
+    #: (sentence index, entity) for entities any phrase of the last sentences grounded to ("the yellow
+    #: cube [in the left bin] stays there. Put the other one in [the same bin]"), most recent last.
+    named: tuple[tuple[int, Symbol], ...] = ()
 
     def recent_entities(self) -> list[tuple[int, Symbol]]:
         """Mentioned entities with their distance in sentences (1 = the previous sentence)."""
         return [(self.sentences_seen - i, s) for i, s in self.mentions]
+
+    def recent_named(self) -> list[tuple[int, Symbol]]:
+        """Entities named anywhere in recent sentences, with their distance in sentences."""
+        return [(self.sentences_seen - i, s) for i, s in self.named]
 
     def last_goal_sentence(self) -> int | None:
         return self.instructions[-1].sentence if self.instructions else None
@@ -85,35 +94,55 @@ def entities(symbols: Iterable[Symbol]) -> list[Symbol]:
     return sorted(out, key=str)
 
 
-def advance(ctx: Context, index: int, root: Iterable[Symbol], text: str = "") -> Context:
-    """G: the context after sentence ``index`` with root groundings ``root``."""
+#: How many sentences back entities named in phrases stay in the context.
+NAMED_SPAN = 2
+
+
+def advance(ctx: Context, index: int, root: Iterable[Symbol], text: str = "",
+            named: Iterable[Symbol] = ()) -> Context:
+    """G: the context after sentence ``index`` with root groundings ``root``; ``named`` are the
+    groundings of the sentence's other phrases (the entities it named on the way)."""
     root = frozenset(root)
     kinds = {s.kind for s in root}
     seen = max(ctx.sentences_seen, index + 1)
+    recent = tuple(x for x in ctx.named if x[0] > index - NAMED_SPAN)
+    said = recent + tuple((index, e) for e in entities(list(named) + sorted(root, key=str)))
     if "cancel" in kinds:
         last = ctx.last_goal_sentence()
         if last is None:
-            return replace(ctx, mentions=(), sentences_seen=seen, unresolved=ctx.unresolved + (index,))
+            return replace(ctx, mentions=(), sentences_seen=seen, unresolved=ctx.unresolved + (index,), named=())
         kept = tuple(i for i in ctx.instructions if i.sentence != last)
-        return Context(kept, (), ctx.cancelled + (last,), seen, ctx.unresolved)
+        return Context(kept, (), ctx.cancelled + (last,), seen, ctx.unresolved, ())
     corrections = [s for s in root if s.kind == "correct"]
     if corrections:
         if not ctx.instructions:
-            return replace(ctx, sentences_seen=seen, unresolved=ctx.unresolved + (index,))
+            return replace(ctx, sentences_seen=seen, unresolved=ctx.unresolved + (index,), named=said)
         last = ctx.instructions[-1]
         fixed = last.symbol
         for c in sorted(corrections, key=str):
             fixed = apply_correction(fixed, c)
         new_last = replace(last, symbol=fixed, corrected_by=last.corrected_by + (index,))
+        # "Take the red one and put it in the bin. Oops, the front one": the pick of the same sentence
+        # moves to the corrected cube too (and to the corrected arm), never to the corrected region.
+        old_obj = _first_object(last.symbol)
+        shared = [c.replace(region=None) for c in corrections if c.get("object") is not None or c.get("arm") is not None]
+        earlier = []
+        for ins in ctx.instructions[:-1]:
+            if shared and ins.sentence == last.sentence and old_obj is not None and _first_object(ins.symbol) == old_obj:
+                sym = ins.symbol
+                for c in sorted(shared, key=str):
+                    sym = apply_correction(sym, c)
+                ins = replace(ins, symbol=sym, corrected_by=ins.corrected_by + (index,))
+            earlier.append(ins)
         mentions = tuple((index, e) for e in entities([fixed]))
-        return Context(ctx.instructions[:-1] + (new_last,), mentions, ctx.cancelled, seen, ctx.unresolved)
+        return Context(tuple(earlier) + (new_last,), mentions, ctx.cancelled, seen, ctx.unresolved, said)
     instructions = sorted((s for s in root if s.kind in INSTRUCTION_KINDS), key=instruction_order)
     markers = frozenset(s.kind for s in root if s.kind in MARKER_KINDS)
     if not instructions:
-        return replace(ctx, sentences_seen=seen)
+        return replace(ctx, sentences_seen=seen, named=said)
     new = tuple(Instruction(s, index, text, markers) for s in instructions)
     mentions = tuple((index, e) for e in entities(instructions))
-    return Context(ctx.instructions + new, mentions, ctx.cancelled, seen, ctx.unresolved)
+    return Context(ctx.instructions + new, mentions, ctx.cancelled, seen, ctx.unresolved, said)
 
 
 #: How instructions of one sentence are ordered: a root grounding is a set, so its order is canonical.
@@ -126,6 +155,16 @@ _KIND_ORDER = {"pick": 0, "place": 1, "stack": 2, "unstack": 3, "sort": 4, "sequ
 def instruction_order(sym: Symbol) -> tuple:
     uses_rest = any(s.kind == "rest" for s in sym.walk())
     return (uses_rest, _KIND_ORDER.get(sym.kind, 10), str(sym))
+
+
+def _first_object(sym: Symbol) -> Symbol | None:
+    """The object of an instruction's (last) action."""
+    if sym.kind == "sequence":
+        return _first_object(sym["then"])
+    if sym.kind in ("never", "whenever", "repeat", "until"):
+        return _first_object(sym["rule"])
+    obj = sym.get("object") if sym.group == ACTION else None
+    return obj if isinstance(obj, Symbol) else None
 
 
 def apply_correction(target: Symbol, correction: Symbol) -> Symbol:

@@ -48,3 +48,30 @@ def test_markers_travel_with_instructions_and_empty_roots_change_nothing():
 def test_cancel_or_correct_with_nothing_before_is_recorded_not_applied():
     ctxs = run(_roots(["cancel"], ["correct(region=in(left_bin))"]), ["never mind", "I meant the left bin"])
     assert ctxs[-1].instructions == () and ctxs[-1].unresolved == (0, 1)
+
+
+def test_entities_named_in_any_phrase_stay_for_two_sentences_and_cancel_clears_them():
+    """"The yellow cube [in the left bin] stays there. Put the other one in [the same bin]": the bin is
+    named only inside a description, so the root's entities miss it; ``named`` keeps it."""
+    from lang2ltl.discourse import Context
+    y1, left_bin, b1 = parse_symbol("y1"), parse_symbol("left_bin"), parse_symbol("b1")
+    ctx = advance(Context(), 0, [parse_symbol("never(pick(y1))")], "y1 stays", named=[y1, left_bin])
+    assert (1, left_bin) in ctx.recent_named() and (1, left_bin) not in ctx.recent_entities()
+    ctx = advance(ctx, 1, [], "that's the yellow one", named=[b1])   # no instruction: still recorded
+    assert {(d, str(s)) for d, s in ctx.recent_named()} >= {(2, "left_bin"), (1, "b1")}
+    ctx = advance(ctx, 2, [parse_symbol("pick(b1)")], "pick it up")
+    assert left_bin not in {s for _, s in ctx.recent_named()}       # three sentences back: gone
+    assert advance(ctx, 3, [parse_symbol("cancel")], "never mind").named == ()
+
+
+def test_an_object_correction_moves_the_pick_of_the_same_sentence_too():
+    """"Take the red one at the back and put it in the left bin. Oops, the front one": both the pick
+    and the place concern the front cube now; a region correction changes only the placement."""
+    ctxs = run(_roots(["pick(r3)", "place(r3, in(left_bin))"], ["correct(object=r1)"]),
+               ["take r3 and put it in the left bin", "oops, the front one"])
+    assert sorted(str(i.symbol) for i in ctxs[-1].instructions) == [
+        "pick(object=r1)", "place(object=r1, region=in(left_bin))"]
+    assert all(i.sentences == (0, 1) for i in ctxs[-1].instructions)
+    ctxs = run(_roots(["pick(r3)", "place(r3, in(left_bin))"], ["correct(region=in(right_bin))"]), ["", ""])
+    assert sorted(str(i.symbol) for i in ctxs[-1].instructions) == [
+        "pick(object=r3)", "place(object=r3, region=in(right_bin))"]
