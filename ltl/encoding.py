@@ -195,7 +195,7 @@ class Encoding:
         self.post = self.post_in + self.post_out
         self.prime_map = dict(zip(self.pre, self.post))
         self.unprime_map = dict(zip(self.post, self.pre))
-        self._memo: dict[tuple[int, Formula], BDDNode] = {}
+        self._memo: dict[Formula, Any] = {}  # node -> BDD, or (bits, offset) for integer terms
 
     # ------------------------------------------------------------ renaming
     def prime(self, u: BDDNode) -> BDDNode:
@@ -239,56 +239,74 @@ class Encoding:
 
     # ------------------------------------------------------------ formulas
     def formula(self, f: Formula) -> BDDNode:
-        """The BDD of a temporal-free formula (memoised per node)."""
-        key = (id(f), f)
-        hit = self._memo.get(key)
+        """The BDD of a temporal-free formula.
+
+        Memoised per node *by structure* (formulas are immutable and hash-cached), so a
+        sub-formula that recurs across conjuncts, such as ``loc_l0 = 2`` in the compiler's
+        specs (84 distinct comparisons among 364), is encoded once, and the walk does not
+        descend into nodes already encoded.
+        """
+        memo = self._memo
+        hit = memo.get(f)
         if hit is not None:
             return hit
+        stack: list[tuple[Formula, bool]] = [(f, False)]
+        while stack:
+            node, expanded = stack.pop()
+            if node in memo:
+                continue
+            if expanded:
+                memo[node] = self._node(node, [memo[c] for c in node.children()])
+                continue
+            stack.append((node, True))
+            for c in reversed(node.children()):
+                if c not in memo:
+                    stack.append((c, False))
+        return memo[f]
+
+    def _node(self, node: Formula, k: list[Any]) -> Any:
+        """The BDD (or, for an integer term, the bit vector and offset) of one node, given
+        those of its children."""
         bdd = self.bdd
-        vals: dict[int, Any] = {}
-        for node in iter_nodes(f):
-            k = [vals[id(c)] for c in node.children()]
-            if isinstance(node, Const):
-                r: Any = bdd.true if node.value else bdd.false
-            elif isinstance(node, Var):
-                r = bdd.var(node.name + ("'" if node.primed else ""))
-            elif isinstance(node, Bit):
-                r = bdd.var(self.bits[node.name][node.index] + ("'" if node.primed else ""))
-            elif isinstance(node, IntVar):
-                var = self.vars[node.name]
-                suffix = "'" if node.primed else ""
-                r = ([bdd.var(b + suffix) for b in self.bits[node.name]], var.lo)
-            elif isinstance(node, Num):
-                r = ([], node.value)
-            elif isinstance(node, Add):
-                (xa, ca), (xb, cb) = k
-                r = (self._add(xa, xb), ca + cb)
-            elif isinstance(node, Compare):
-                r = self._compare(node.op, k[0], k[1])
-            elif isinstance(node, Not):
-                r = ~k[0]
-            elif isinstance(node, And):
-                r = k[0]
-                for x in k[1:]:
-                    r = r & x
-            elif isinstance(node, Or):
-                r = k[0]
-                for x in k[1:]:
-                    r = r | x
-            elif isinstance(node, Xor):
-                r = k[0]
-                for x in k[1:]:
-                    r = bdd.apply("xor", r, x)
-            elif isinstance(node, Implies):
-                r = ~k[0] | k[1]
-            elif isinstance(node, Iff):
-                r = bdd.apply("equiv", k[0], k[1])
-            else:
-                raise ValueError(f"cannot encode {type(node).__name__}: {to_infix(node)}")
-            vals[id(node)] = r
-        result = vals[id(f)]
-        self._memo[key] = result
-        return result
+        if isinstance(node, Const):
+            return bdd.true if node.value else bdd.false
+        if isinstance(node, Var):
+            return bdd.var(node.name + ("'" if node.primed else ""))
+        if isinstance(node, Bit):
+            return bdd.var(self.bits[node.name][node.index] + ("'" if node.primed else ""))
+        if isinstance(node, IntVar):
+            var = self.vars[node.name]
+            suffix = "'" if node.primed else ""
+            return ([bdd.var(b + suffix) for b in self.bits[node.name]], var.lo)
+        if isinstance(node, Num):
+            return ([], node.value)
+        if isinstance(node, Add):
+            (xa, ca), (xb, cb) = k
+            return (self._add(xa, xb), ca + cb)
+        if isinstance(node, Compare):
+            return self._compare(node.op, k[0], k[1])
+        if isinstance(node, Not):
+            return ~k[0]
+        if isinstance(node, And):
+            r = k[0]
+            for x in k[1:]:
+                r = r & x
+            return r
+        if isinstance(node, Or):
+            r = k[0]
+            for x in k[1:]:
+                r = r | x
+            return r
+        if isinstance(node, Xor):
+            r = k[0]
+            for x in k[1:]:
+                r = bdd.apply("xor", r, x)
+            return r
+        if isinstance(node, Implies):
+            return ~k[0] | k[1]
+        if isinstance(node, Iff):
+            return bdd.apply("equiv", k[0], k[1])
+        raise ValueError(f"cannot encode {type(node).__name__}: {to_infix(node)}")
 
     def _const_bits(self, c: int) -> list[BDDNode]:
         out = []

@@ -9,6 +9,8 @@
   winning region and the recorded iterates must be the same BDDs as without the cap.
 - ``Strategy.explicit_moves`` finds a state's moves by listing its successors; they
   must be the moves :meth:`Strategy.moves` computes symbolically, state by state.
+- ``Encoding.formula`` memoises sub-formulas by structure across calls; every formula
+  must still be the BDD of its own truth table.
 """
 from __future__ import annotations
 
@@ -17,12 +19,13 @@ from hypothesis import strategies as st
 
 from ltl.encoding import Encoding
 from ltl.fixpoint import Iterates, solve
+from ltl.formula import Add, Bit, Compare, IntVar, Num, Var, evaluate, parse_formula
 from ltl.game import build_game
 from ltl.slugs import read_structuredslugs
-from ltl.spec import Spec
+from ltl.spec import Spec, Variable
 from ltl.strategy import Strategy
 
-from random_specs import small_specs
+from random_specs import formulas, small_specs
 
 
 def _game(spec: Spec, robotics: bool):
@@ -202,3 +205,40 @@ def test_primer_is_prime_and_falls_back_to_the_swap_when_pairs_separate():
     reorder(bdd, {b: k for k, b in enumerate(enc.pre + enc.post)})
     assert enc.primer() == enc.prime
     assert prime(u) == enc.prime(u)  # still exact, only slower
+
+
+# ---------------------------------------------------------------- encoding memo
+
+_A, _B = Var("a"), Var("b", True)
+_X, _Y = IntVar("x"), IntVar("y", True)
+_INT_ATOMS = [_A, _B, Var("a", True), Bit("x", 1), Bit("x", 1, True),
+              Compare("=", _X, Num(1)), Compare("=", IntVar("x", True), Num(1)), Compare("!=", _X, Num(1)),
+              Compare("<", Add(_X, _Y), Num(4)), Compare("<=", Add(_Y, _X), Num(4)), Compare(">", _X, _Y),
+              Compare(">=", Add(_X, Num(1)), Num(3))]
+
+
+@settings(max_examples=150, deadline=None, derandomize=True)
+@given(st.lists(formulas(_INT_ATOMS, max_leaves=6), min_size=1, max_size=6), st.randoms(use_true_random=False))
+def test_structural_memo_keeps_every_formula_exact(fs, rng) -> None:
+    """Formulas encoded one after another share sub-formulas through the memo (by
+    structure); each must still be the BDD of its own truth table, and an equal formula
+    built from fresh objects (printed and parsed back) must give the same BDD."""
+    spec = Spec([Variable("a"), Variable.integer("x", -1, 1)], [Variable("b"), Variable.integer("y", 0, 3)])
+    enc = Encoding(spec)
+    bdd = enc.bdd
+    rebuilt = [parse_formula(str(f)) for f in fs]
+    encoded = [enc.formula(f) for f in fs]
+    for f, g, u in zip(fs, rebuilt, encoded):
+        assert g == f and g is not f
+        assert enc.formula(g) == u
+        for _ in range(12):
+            vals = {"a": rng.random() < 0.5, "b": rng.random() < 0.5, "x": rng.randint(-1, 1), "y": rng.randint(0, 3)}
+            nxt = {"a": rng.random() < 0.5, "b": rng.random() < 0.5, "x": rng.randint(-1, 1), "y": rng.randint(0, 3)}
+
+            def value(atom):
+                val = (nxt if atom.primed else vals)[atom.name]
+                if isinstance(atom, Bit):
+                    return bool(((val - enc.vars[atom.name].lo) >> atom.index) & 1)
+                return val
+            bits = {**enc.state_bits(vals, ["a", "b", "x", "y"]), **enc.state_bits(nxt, ["a", "b", "x", "y"], primed=True)}
+            assert (bdd.let(bits, u) == bdd.true) == evaluate(f, value), (str(f), vals, nxt)
