@@ -195,7 +195,8 @@ class Encoding:
         self.post = self.post_in + self.post_out
         self.prime_map = dict(zip(self.pre, self.post))
         self.unprime_map = dict(zip(self.post, self.pre))
-        self._memo: dict[Formula, Any] = {}  # node -> BDD, or (bits, offset) for integer terms
+        self._memo: dict[tuple[int, Formula], BDDNode] = {}
+        self._compares: dict[Formula, BDDNode] = {}  # by structure, see formula()
 
     # ------------------------------------------------------------ renaming
     def prime(self, u: BDDNode) -> BDDNode:
@@ -239,30 +240,48 @@ class Encoding:
 
     # ------------------------------------------------------------ formulas
     def formula(self, f: Formula) -> BDDNode:
-        """The BDD of a temporal-free formula.
+        """The BDD of a temporal-free formula (memoised per node).
 
-        Memoised per node *by structure* (formulas are immutable and hash-cached), so a
-        sub-formula that recurs across conjuncts, such as ``loc_l0 = 2`` in the compiler's
-        specs (84 distinct comparisons among 364), is encoded once, and the walk does not
-        descend into nodes already encoded.
+        Integer comparisons are also memoised *by structure* across formulas: they are the
+        costly nodes (adders and comparators, bit by bit) and recur across conjuncts (the
+        compiler's 8-cube specs have 84 distinct comparisons among 364), so each is encoded
+        once and the walk does not descend into one already encoded. Boolean connectives
+        cost one BDD operation each and are encoded per formula, in the same order as
+        always: that order decides where CUDD's sifting runs while the game is built, and
+        a structural memo for every node, which changes it, found orders that made the
+        GenBuf 20 and 30 fixpoints 1.25-1.5x slower (and GenBuf 10 2.6x faster).
         """
-        memo = self._memo
-        hit = memo.get(f)
+        key = (id(f), f)
+        hit = self._memo.get(key)
         if hit is not None:
             return hit
+        compares = self._compares
+        vals: dict[int, Any] = {}
+        seen: set[int] = set()
         stack: list[tuple[Formula, bool]] = [(f, False)]
-        while stack:
+        while stack:  # children before parents, each node once (as iter_nodes walks)
             node, expanded = stack.pop()
-            if node in memo:
-                continue
             if expanded:
-                memo[node] = self._node(node, [memo[c] for c in node.children()])
+                r = self._node(node, [vals[id(c)] for c in node.children()])
+                vals[id(node)] = r
+                if type(node) is Compare:
+                    compares[node] = r
                 continue
+            if id(node) in seen:
+                continue
+            seen.add(id(node))
+            if type(node) is Compare:
+                hit = compares.get(node)
+                if hit is not None:
+                    vals[id(node)] = hit
+                    continue
             stack.append((node, True))
             for c in reversed(node.children()):
-                if c not in memo:
+                if id(c) not in seen:
                     stack.append((c, False))
-        return memo[f]
+        result = vals[id(f)]
+        self._memo[key] = result
+        return result
 
     def _node(self, node: Formula, k: list[Any]) -> Any:
         """The BDD (or, for an integer term, the bit vector and offset) of one node, given

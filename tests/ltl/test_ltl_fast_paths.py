@@ -9,7 +9,7 @@
   winning region and the recorded iterates must be the same BDDs as without the cap.
 - ``Strategy.explicit_moves`` finds a state's moves by listing its successors; they
   must be the moves :meth:`Strategy.moves` computes symbolically, state by state.
-- ``Encoding.formula`` memoises sub-formulas by structure across calls; every formula
+- ``Encoding.formula`` memoises integer comparisons by structure across calls; every formula
   must still be the BDD of its own truth table.
 """
 from __future__ import annotations
@@ -220,7 +220,7 @@ _INT_ATOMS = [_A, _B, Var("a", True), Bit("x", 1), Bit("x", 1, True),
 @settings(max_examples=150, deadline=None, derandomize=True)
 @given(st.lists(formulas(_INT_ATOMS, max_leaves=6), min_size=1, max_size=6), st.randoms(use_true_random=False))
 def test_structural_memo_keeps_every_formula_exact(fs, rng) -> None:
-    """Formulas encoded one after another share sub-formulas through the memo (by
+    """Formulas encoded one after another share comparisons through the memo (by
     structure); each must still be the BDD of its own truth table, and an equal formula
     built from fresh objects (printed and parsed back) must give the same BDD."""
     spec = Spec([Variable("a"), Variable.integer("x", -1, 1)], [Variable("b"), Variable.integer("y", 0, 3)])
