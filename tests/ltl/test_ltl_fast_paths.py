@@ -4,7 +4,8 @@
   (``exists y'`` distributes over ``|``, and ``!E_i`` leaves it when it does not mention
   next outputs), keeps the moves into ``Y'`` up to date layer by layer, and primes through
   an equivalence relation while the order is fixed; its winning region, iterates, moves and
-  targets must be the BDDs of the textbook three-nested fixpoint with a monolithic ``cox``;
+  targets must be the BDDs of the textbook three-nested fixpoint with a monolithic ``cox``,
+  for both ``cox`` forms, also when sifting starts in the middle of a round;
 - ``solve(first_cap=...)`` cuts each goal's first-round ``nu X`` loops short; the
   winning region and the recorded iterates must be the same BDDs as without the cap.
 - ``Strategy.explicit_moves`` finds a state's moves by listing its successors; they
@@ -13,6 +14,8 @@
   must still be the BDD of its own truth table.
 """
 from __future__ import annotations
+
+import warnings
 
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -242,3 +245,30 @@ def test_structural_memo_keeps_every_formula_exact(fs, rng) -> None:
                 return val
             bits = {**enc.state_bits(vals, ["a", "b", "x", "y"]), **enc.state_bits(nxt, ["a", "b", "x", "y"], primed=True)}
             assert (bdd.let(bits, u) == bdd.true) == evaluate(f, value), (str(f), vals, nxt)
+
+
+@settings(max_examples=60, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@given(small_specs(transition_goals=True), st.booleans())
+def test_both_cox_forms_survive_a_switch_to_sifting(spec: Spec, split: bool) -> None:
+    """With the adaptive policy's thresholds at zero, the solver starts sifting at its
+    first ``cox`` step, in the middle of a round: the order changes under the kept BDDs
+    (``base``, the primer's relation) and nothing is recorded, so the strategy recomputes
+    the moves; all must still be the textbook's."""
+    import ltl.fixpoint as fixpoint
+    game = _game(spec, robotics=False)
+    saved = fixpoint.SLOW_STEP_S, fixpoint.SLOW_TOTAL_S
+    fixpoint.SLOW_STEP_S = fixpoint.SLOW_TOTAL_S = -1.0
+    try:
+        sol = solve(game, reorder="adaptive", early_stop=False, split_cox=split)
+    finally:
+        fixpoint.SLOW_STEP_S, fixpoint.SLOW_TOTAL_S = saved
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # dd's note on the units of 'mem'
+        assert game.bdd.statistics()["n_reorderings"] >= 1  # the switch happened
+    game.bdd.configure(reordering=False)
+    win, entries = textbook(game)
+    assert sol.winning == win
+    its = sol.iterates
+    for j, want in enumerate(entries):
+        assert its.entries(game, j) == [(x, m) for x, m, _ in want]
+        assert its.aims(game, j) == [a for _, _, a in want]
