@@ -24,7 +24,7 @@ Rules for what the words leave open (README, "How instructions become goals"):
 * **Sets.** ``all(...)`` ranges over the cubes present at the start;
   ``whenever``/``repeat`` also cover cubes that arrive later (their goals are
   conditional on arrival). ``rest(...)`` means the matching cubes no earlier
-  instruction mentioned.
+  instruction mentioned (a cube an earlier rule leaves alone for good counts as mentioned).
 * **Towers.** Several cubes put on one cube, or ``stack(...)``, make one tower,
   bottom first: an existing stack of those cubes is kept and extended;
   otherwise the bottom is the cube nearest the centre of the group and the
@@ -322,6 +322,10 @@ class _Builder:
         arms = (arm,) if arm else None
         if pattern.kind == "pick":
             self.rules.append(Rule(rid, "pick", cubes, None, arms, ins.label, ins.sentences, until))
+            if cubes and arm is None and until is None:
+                # "Don't touch the green one. Sort the other two": cubes left alone for good are
+                # mentioned, so "the rest" does not include them.
+                self.mentioned.extend(c for c in cubes if c not in self.mentioned)
         elif pattern.kind in ("place", "stack"):
             targets = (self.target_of(region),) if isinstance(region, Symbol) else None
             self.rules.append(Rule(rid, "place", cubes, targets, arms, ins.label, ins.sentences, until))

@@ -142,3 +142,12 @@ def test_an_arm_banned_for_a_cube_is_not_chosen_to_pick_it():
     assert [g.arm for g in t.goals] == ["right", "right"]
     t = task(SORT, ["pick(y1)"], ["never(pick(object=all(colour=red), arm=left))"])  # a ban on other cubes
     assert t.goals[0].arm == "left"
+
+
+def test_rest_leaves_out_cubes_a_rule_leaves_alone_for_good():
+    """"Don't touch the first red one. Put the other red ones in the left bin": r1 is not part of
+    "the rest"; a ban for one arm only does not take a cube out of the task."""
+    t = task(SORT, ["never(pick(r1))"], ["place(rest(colour=red), in(left_bin))"])
+    assert [g.cube for g in t.goals] == ["r2"]
+    t = task(SORT, ["never(pick(object=r1, arm=right))"], ["place(rest(colour=red), in(left_bin))"])
+    assert sorted(g.cube for g in t.goals) == ["r1", "r2"]
