@@ -11,12 +11,15 @@ Worlds have 2 bins and cubes split evenly between the two sides of the table
 - stacking: the cubes on each side into one tower (``stack(all(type=cube, rel=left))`` and the mirror).
 
 Target (issue 4): compile + synthesis at most 100 ms for up to 8 cubes. The check is reported separately.
-Times are medians over ``--repeat`` runs, in one process; results go to bench/results/compile_synth.{md,json}.
+Times are medians over ``--repeat`` runs, in one process; results go to bench/results/compile_synth.{md,json},
+with the load average before and after (the machine is shared, and load inflates the times).
+``--sizes 2,4,8`` skips the 16-cube worlds (the slow part of a run).
 """
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import sys
 import time
@@ -72,6 +75,7 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--out", default=str(ROOT / "bench" / "results"))
     args = ap.parse_args(argv)
+    load_before = " ".join(f"{x:.2f}" for x in os.getloadavg())
     rows = []
     for task, roots in TASKS.items():
         for n in [int(x) for x in args.sizes.split(",")]:
@@ -81,9 +85,12 @@ def main(argv=None) -> int:
             med["compile_plus_synth_ms"] = statistics.median(r["compile_ms"] + r["synth_ms"] for r in runs)
             rows.append({"task": task, "cubes": n, **{k: round(v, 2) for k, v in med.items()}})
             print(json.dumps(rows[-1]), flush=True)
+    load_after = " ".join(f"{x:.2f}" for x in os.getloadavg())
     lines = ["# Compile + synthesis + check by world size", "",
-             f"Median of {args.repeat} runs in one process on this machine ({time.strftime('%Y-%m-%d')}). "
-             "Target: compile + synthesis (explicit controller included) <= 100 ms up to 8 cubes.", "",
+             f"Median of {args.repeat} runs in one process on this machine ({time.strftime('%Y-%m-%d')}; "
+             f"load average {load_before} before, {load_after} after, on {os.cpu_count()} CPUs shared with "
+             "other work). Target: compile + synthesis (explicit controller included) <= 100 ms up to 8 cubes.",
+             "",
              "| task | cubes | spec bits | controller states | compile ms | synth ms | compile+synth ms | "
              "check ms | symbolic run ms | target met |", "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
@@ -95,7 +102,8 @@ def main(argv=None) -> int:
                      f"{r['execute_ms']:.1f} | {met} |")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    atomic_write_json(out / "compile_synth.json", {"rows": rows, "repeat": args.repeat})
+    atomic_write_json(out / "compile_synth.json", {"rows": rows, "repeat": args.repeat,
+                                                   "load_before": load_before, "load_after": load_after})
     atomic_write_text(out / "compile_synth.md", "\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0

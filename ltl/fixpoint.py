@@ -36,9 +36,10 @@ Speed-ups over the textbook loop (each measured in ``bench/results``):
   conjunction than ``T`` with the whole target. ``!env_trans`` joins the kept part once
   per ``Y`` step, and the targets themselves are only built when a strategy asks for them
   (:meth:`Iterates.aims`). On the compiler's 8-cube stacking spec this took the fixpoint
-  from about 75 to 45 ms;
+  from about 75 to 44 ms. Used on FORCE orders only (``split_cox`` of :func:`solve`);
 - while the order is fixed, priming goes through ``exists pre. u & (pre <-> post)``
-  (:meth:`ltl.encoding.Encoding.primer`), cached by CUDD, instead of a variable swap;
+  (:meth:`ltl.encoding.Encoding.primer`), cached by CUDD, instead of a variable swap
+  (the same spec: 44 -> 40 ms);
 - the variable order (:func:`ltl.encoding.choose_order`) is refined by CUDD's group
   sifting while the BDDs are built; during the fixpoint sifting runs for one pass at
   most (see the ``reorder`` policies of :func:`solve`);
