@@ -183,10 +183,22 @@ class Dataset:
         n_ph, n_c = self.L.shape[0], Q.shape[0]
         self.P = sp.csr_matrix((np.ones(n_c), (self.phrase, np.arange(n_c))), shape=(n_ph, n_c))
         self.LT = self.L.T.tocsr()
-        # Each nonzero of Q reads one cell (phrase, symbol feature) of L @ W; the gradient sums back into
-        # the distinct cells, a fixed sparsity pattern computed once rather than in every evaluation.
+        # Many phrases have the same linguistic features ("it", "then", a phrase and its round-2 copy):
+        # L @ W is formed once per distinct row of L, and the gradient sums into those rows.
+        L = self.L.tocsr()
+        L.sort_indices()
+        distinct: dict[bytes, int] = {}
+        self.distinct_of = np.fromiter(
+            (distinct.setdefault(L.indices[L.indptr[i]:L.indptr[i + 1]].tobytes(), len(distinct))
+             for i in range(n_ph)), dtype=np.int64, count=n_ph)
+        first = np.zeros(len(distinct), dtype=np.int64)
+        first[self.distinct_of[::-1]] = np.arange(n_ph)[::-1]
+        self.Lu = L[first]
+        self.LuT = self.Lu.T.tocsr()
+        # Each nonzero of Q reads one cell (distinct phrase row, symbol feature) of Lu @ W; the gradient
+        # sums back into the distinct cells, a fixed sparsity pattern computed once, not in every evaluation.
         n_q = Q.shape[1]
-        self.cell = (self.nz_phrase * n_q + Q.indices).astype(np.int64)
+        self.cell = (self.distinct_of[self.nz_phrase] * n_q + Q.indices).astype(np.int64)
         cells, self.cell_of_nz = np.unique(self.cell, return_inverse=True)
         self.cell_rows, self.cell_cols = cells // n_q, cells % n_q
 
@@ -199,15 +211,15 @@ def objective(theta: np.ndarray, data: Dataset, l2: float) -> tuple[float, np.nd
     """Negative L2-regularized conditional log-likelihood and its gradient (flattened W)."""
     nl, nq = data.shape
     W = theta.reshape(nl, nq)
-    M = np.asarray(data.L @ W)                                    # phrases x sym: L @ W once per phrase
+    M = np.asarray(data.Lu @ W)                          # distinct phrase rows x sym: L @ W once per row
     z = np.bincount(data.rows, weights=M.ravel().take(data.cell), minlength=data.Q.shape[0])
     s = np.where(data.y > 0, z, -z)
     value = float(np.dot(data.weight, np.logaddexp(0.0, -s))) + 0.5 * l2 * float(np.dot(theta, theta))
     r = data.weight * (0.5 * (1.0 + np.tanh(0.5 * z)) - data.y)  # d(-log-likelihood)/dz
     # gradient: sum_i r_i L[phrase_i]^T Q_i = L^T A, with A[phrase, q] = sum of r over that phrase's candidates
     a = np.bincount(data.cell_of_nz, weights=r[data.rows], minlength=len(data.cell_rows))
-    A = sp.csr_matrix((a, (data.cell_rows, data.cell_cols)), shape=(data.L.shape[0], nq))
-    grad = np.asarray((data.LT @ A).todense()).ravel() + l2 * theta
+    A = sp.csr_matrix((a, (data.cell_rows, data.cell_cols)), shape=(data.Lu.shape[0], nq))
+    grad = np.asarray((data.LuT @ A).todense()).ravel() + l2 * theta
     return value, grad
 
 
@@ -216,12 +228,16 @@ def objective(theta: np.ndarray, data: Dataset, l2: float) -> tuple[float, np.nd
 #: or the model learns that this corpus's worlds favour red cubes or front positions.
 WORLD_ONLY = ("sp:", "oc=", "arm=")
 #: Linguistic features that carry no words.
-STRUCTURAL = ("bias", "t=", "dep=", "hp=", "ct=", "root", "sent0", "num=", "first_in_sentence", "p=")
+STRUCTURAL = ("bias", "t=", "dep=", "hp=", "ct=", "root", "sent0", "num=", "first_in_sentence", "p=", "n:")
+#: Linguistic features for the cardinality factor only (how many verbs, conjuncts, destination PPs a
+#: phrase spans): they say how many symbols a phrase grounds to, not which, so they get no weights in W.
+COUNT_ONLY = ("n:",)
 
 
 def allowed_pair(ling: str, sym: str) -> bool:
-    """Whether weight W[ling, sym] is a parameter (world facts cross only with words)."""
-    return not (sym.startswith(WORLD_ONLY) and ling.startswith(STRUCTURAL))
+    """Whether weight W[ling, sym] is a parameter (world facts cross only with words; count-only
+    features cross with nothing)."""
+    return not (ling.startswith(COUNT_ONLY) or (sym.startswith(WORLD_ONLY) and ling.startswith(STRUCTURAL)))
 
 
 def active_pairs(data: Dataset, ling_names: Sequence[str] | None = None,
@@ -233,20 +249,10 @@ def active_pairs(data: Dataset, ling_names: Sequence[str] | None = None,
     if ling_names is not None and sym_names is not None:
         struct_l = np.array([n.startswith(STRUCTURAL) for n in ling_names])
         world_s = np.array([n.startswith(WORLD_ONLY) for n in sym_names])
-        keep = ~(struct_l[rows] & world_s[cols])
-        import os
-        if os.environ.get("L2L_BLOCK_LEX_STRUCT"):
-            struct_s = np.array([n.startswith(STRUCT_SYM) for n in sym_names])
-            keep &= ~(~struct_l[rows] & struct_s[cols])
+        count_l = np.array([n.startswith(COUNT_ONLY) for n in ling_names])
+        keep = ~(struct_l[rows] & world_s[cols]) & ~count_l[rows]
         rows, cols = rows[keep], cols[keep]
     return rows, cols
-
-
-#: Symbol-side features about how a candidate was composed (argument positions, depths, sources):
-#: syntax decides these, not particular words.
-STRUCT_SYM = ("act:o_d", "act:r_d", "act:o_dep", "act:o_path", "act:o_NP", "act:o_PP", "act:o_before", "act:o_after",
-              "act:o_adjacent", "act:other_obj", "lift:d", "lift:NP", "lift:PP", "lift:VP", "lift:ADVP", "r:ref_d",
-              "sense:d", "set:rel_from", "set:exc_from", "set:desc")
 
 
 def train_weights(data: Dataset, l2: float = 1.0, max_iter: int = 300, tol: float = 1e-5,
