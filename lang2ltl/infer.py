@@ -22,6 +22,7 @@ log-probability; the beam width bounds them per phrase.
 """
 from __future__ import annotations
 
+import functools
 import heapq
 import itertools
 import math
@@ -95,26 +96,32 @@ def kbest_assignments(logits: np.ndarray, k: int, log_count: np.ndarray | None =
     rank tuples enumerates each size's sets in order, and a heap merges sizes.
     Returns (log-probability, indices set to 1), best first.
     """
-    n = len(logits)
-    z = np.asarray(logits, dtype=float)
-    zl = z.tolist()  # Python floats: the same doubles, without numpy scalar overhead
+    zl = np.asarray(logits, dtype=float).tolist()  # Python floats: the same doubles, without numpy scalar overhead
+    return _kbest(zl, k, None if log_count is None else [float(x) for x in log_count])
+
+
+def _kbest(zl: list[float], k: int, lc: list[float] | None) -> list[tuple[float, frozenset[int]]]:
+    """:func:`kbest_assignments` of the logits ``zl`` and count log-probabilities ``lc`` as Python floats."""
+    n = len(zl)
     # sum of log_sigmoid(-x), inlined (the same expressions, in the same order)
     log1p, exp = math.log1p, math.exp
-    const = float(sum(-log1p(exp(x)) if x < 0 else -x - log1p(exp(-x)) for x in zl))
+    const = float(sum([-log1p(exp(x)) if x < 0 else -x - log1p(exp(-x)) for x in zl]))
     # np.argsort(-z, kind="stable") and np.cumsum(z[order]) in Python: descending with ties in index order
     # (a reversed sort is stable), and the same sequential additions.
     order = sorted(range(n), key=zl.__getitem__, reverse=True)
     zs = [zl[i] for i in order]
     prefix = [0.0, *itertools.accumulate(zs)]
-    if log_count is None:
+    if lc is None:
         priors = [0.0] * (n + 1)
-    else:
-        lc = [float(x) for x in log_count]
-        priors = [lc[min(m, len(lc) - 1)] for m in range(n + 1)]
+    elif n < len(lc):
+        priors = lc[:n + 1]
+    else:  # lc[min(m, len(lc) - 1)] for every size m
+        priors = lc + [lc[-1]] * (n + 1 - len(lc))
 
     # Each size's best set is (0, ..., m-1); it stands in the heap as () until popped. () orders before
     # every other rank tuple of its size, as (0, ..., m-1) does, so the heap pops in the same order.
-    heap: list[tuple[float, int, tuple[int, ...]]] = [(-(const + prefix[m] + priors[m]), m, ()) for m in range(n + 1)]
+    heap: list[tuple[float, int, tuple[int, ...]]] = [(-(const + pm + qm), m, ())
+                                                      for m, pm, qm in zip(range(n + 1), prefix, priors)]
     heapq.heapify(heap)
     out: list[tuple[float, frozenset[int]]] = []
     seen: set[tuple[int, ...]] = set()
@@ -154,6 +161,7 @@ class Grounder:
         self._rule_fixed: dict[str, list[list[int]]] = {}
         self._rule_row: tuple[np.ndarray, list[float]] | None = None
         self.factor_evaluations = 0
+        _sum_mode()  # checked once per process, before any sentence is timed
 
     @property
     def speller(self):
@@ -187,15 +195,17 @@ class Grounder:
         evals0 = self.factor_evaluations
         said = sent
         sent = self.speller.fix(sent)  # features see "right" where the text says "rigth"
-        # The second pass regenerates many phrases from exactly the same inputs (children's groundings,
-        # admissible set, earlier and later sources): their candidates and logits are reused.
-        generated: dict = {}
-        first_pass = self._search(sent, world, ctx, first, extra_sources, None, generated)
-        if needs_local(sent):
-            views = phrase_views(sent, self.lexicon, first)
+        views = phrase_views(sent, self.lexicon, first)
+        two_pass = needs_local(sent)
+        # What both passes share: each phrase's scores, lexicon and first-pass admissible set, and, when
+        # there is a second pass, the candidates and logits of every phrase it regenerates from exactly
+        # the same inputs (children's groundings, earlier and later sources).
+        shared = _Shared(views, {} if two_pass else None)
+        first_pass = self._search(sent, world, ctx, first, extra_sources, None, shared)
+        if two_pass:
             best = first_pass[sent.root.id][0].groundings()
             local = local_sources(sent, views, best)
-            hyps = self._search(sent, world, ctx, first, extra_sources, local, generated)
+            hyps = self._search(sent, world, ctx, first, extra_sources, local, shared)
         else:
             hyps = first_pass
         best = hyps[sent.root.id][0]
@@ -205,54 +215,99 @@ class Grounder:
                               self.factor_evaluations - evals0, (time.perf_counter() - t0) * 1000)
 
     def _search(self, sent: Sentence, world: World, ctx: Context, first: bool, extra_sources: Sequence[Source],
-                local: dict[str, list[Source]] | None, generated: dict | None = None) -> dict[str, list[Hyp]]:
-        if generated is None:
-            generated = {}
+                local: dict[str, list[Source]] | None, shared: "_Shared | None" = None) -> dict[str, list[Hyp]]:
+        """One bottom-up pass. ``shared`` carries what does not depend on the pass (per phrase: its scores,
+        lexicon, admissible set, where its descendants' groundings come from) and, if it has a ``generated``
+        dict, the candidates and logits already computed for the same inputs (within one sentence, whose
+        world, context and extra sources are fixed)."""
+        if shared is None:
+            shared = _Shared(phrase_views(sent, self.lexicon, first), {})
         wf = self.world_features(world)
-        views = phrase_views(sent, self.lexicon, first)
+        views = shared.views
         ctx_used = ctx if self.contextual else Context()
+        extra = list(extra_sources)
+        generated = shared.generated
+        beam = self.beam
         hyps: dict[str, list[Hyp]] = {}
         rank_of = self._sym_rank()[0]
         for p in sent.bottom_up():
-            view = views[p.id]
-            kids = sent.children(p)
-            combos = _child_combos([hyps[c.id] for c in kids], self.beam)
-            ling_ids, ranked, log_count = self._phrase_scores(view.ling)
-            plex = PhraseLexicon(view.content_words, self.model.anchors, self.lexicon, self._lex_cache)
-            adm = self._admissible_cached(view, ling_ids, plex) if self.hierarchical else None
-            if log_count is not None and adm is not None and adm.instruction is not None and p.parent is None:
-                log_count = with_instruction_belief(log_count, adm.instruction)
-            out: list[Hyp] = []
-            sib = sibling_sources(sent, views, p, {c: hyps[c][0].groundings()[c] for c in _later_siblings(sent, p)})
-            for combo_logp, combo in combos:
+            pid = p.id
+            info = shared.phrases.get(pid)
+            if info is None:
+                info = shared.phrases[pid] = self._phrase_info(sent, views, p, shared)
+            view, ranked, lc, plex, adm, plan, later, memo = info
+            combos = _child_combos([hyps[c] for c in p.children], beam)
+            sib = shared.sibling_sources(sent, views, later, hyps)
+            loc = (local or {}).get(pid, ())
+            static_key = (tuple(loc), tuple(sib)) if generated is not None else None
+            is_root = p.parent is None
+            # Logits are kept by feature set only where candidates will repeat.
+            keep = memo if generated is not None or len(combos) > 1 else None
+            scored: list[tuple[float, int, frozenset[Symbol], tuple]] = []
+            merges = []
+            for ci, (combo_logp, combo) in enumerate(combos):
                 merged = {}
                 for h in combo:
                     merged.update(h.ground)
-                desc = _sources(sent, views, p, merged) + list(extra_sources)
-                loc = (local or {}).get(p.id, ())
-                key = (p.id, tuple(desc), adm, tuple(loc), tuple(sib))
-                hit = generated.get(key)
+                merges.append(merged)
+                desc = shared.descendant_sources(plan, merged)
+                if extra:
+                    desc += extra
+                hit = None
+                if generated is not None:
+                    key = (pid, tuple(desc), static_key)
+                    hit = generated.get(key)
                 if hit is None:
-                    rank = lambda cs, row=ranked: _ranked_logits(row, rank_of, cs)  # noqa: E731
-                    cands = Generator(wf, ctx_used, plex, view.type, view.span, desc, adm, p.parent is None,
+                    rank = lambda cs, row=ranked, memo=keep: np.array(_ranked_logits_memo(row, rank_of, cs, memo))  # noqa: E731
+                    cands = Generator(wf, ctx_used, plex, view.type, view.span, desc, adm, is_root,
                                       rank, local=loc, siblings=sib).generate()
-                    logits = _ranked_logits(ranked, rank_of, cands)
+                    zl = _ranked_logits_memo(ranked, rank_of, cands, keep)
                     best = []
-                    for lp, chosen in kbest_assignments(logits, self.beam, log_count):
+                    for lp, chosen in _kbest(zl, beam, lc):
                         syms = frozenset(cands[i].symbol for i in chosen)
-                        probs = tuple((cands[i].symbol, float(1 / (1 + math.exp(-logits[i]))))
-                                      for i in sorted(chosen))
+                        probs = tuple((cands[i].symbol, float(1 / (1 + math.exp(-zl[i])))) for i in sorted(chosen))
                         best.append((lp, syms, probs))
-                    hit = generated[key] = (len(cands), best)
+                    hit = (len(cands), best)
+                    if generated is not None:
+                        generated[key] = hit
                 n_cands, best = hit
                 self.factor_evaluations += n_cands
-                ground = tuple(sorted(merged.items()))
-                below = sum((h.probs for h in combo), ())
                 for lp, syms, probs in best:
-                    out.append(Hyp(combo_logp + lp, ground + ((p.id, syms),), below + ((p.id, probs),)))
-            out.sort(key=lambda h: -h.logp)
-            hyps[p.id] = out[:self.beam]
+                    scored.append((combo_logp + lp, ci, syms, probs))
+            # Only the beam's best become hypotheses (a stable sort by log-probability, as all of them would be).
+            scored.sort(key=_neg_logp)
+            out = []
+            grounds: dict[int, tuple] = {}
+            for logp, ci, syms, probs in scored[:beam]:
+                g = grounds.get(ci)
+                if g is None:
+                    combo = combos[ci][1]
+                    g = grounds[ci] = (tuple(sorted(merges[ci].items())), sum((h.probs for h in combo), ()))
+                out.append(Hyp(logp, g[0] + ((pid, syms),), g[1] + ((pid, probs),)))
+            hyps[pid] = out
         return hyps
+
+    def _phrase_info(self, sent: Sentence, views: dict[str, PhraseView], p, shared: "_Shared") -> tuple:
+        """What a phrase's search needs that does not depend on its children's hypotheses."""
+        view = views[p.id]
+        ling_ids, ranked, log_count = self._phrase_scores(view.ling)
+        plex = self._phrase_lexicon(view.content_words, shared)
+        adm = self._admissible_cached(view, ling_ids, plex) if self.hierarchical else None
+        if log_count is not None and adm is not None and adm.instruction is not None and p.parent is None:
+            log_count = with_instruction_belief(log_count, adm.instruction)
+        lc = None if log_count is None else [float(x) for x in log_count]
+        # The row as (the same) Python floats for the logits; the memo of logits by feature set.
+        return (view, (ranked, ranked.tolist()), lc, plex, adm, _source_plan(sent, views, p), _later_siblings(sent, p),
+                {})
+
+    def _phrase_lexicon(self, words: tuple[str, ...], shared: "_Shared") -> PhraseLexicon:
+        """A :class:`PhraseLexicon` of these words, shared by the sentence's phrases with the same words and by
+        both passes (it caches per word and per symbol what depends only on the words, the anchors, the lexicon
+        and the world)."""
+        plex = shared.lexicons.get(words)
+        if plex is None:
+            plex = shared.lexicons[words] = PhraseLexicon(words, self.model.anchors, self.lexicon, self._lex_cache)
+        return plex
 
     def _phrase_scores(self, ling: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         """The phrase's feature ids, its row ``W[L].sum(0)`` indexed by feature rank (:meth:`_sym_rank`) and its
@@ -398,6 +453,161 @@ def _ranked_logits(row: np.ndarray, rank_of: dict[str, int], cands: Sequence[Can
         parts.append(np.add.reduce(vals[pos:end].reshape(len(ks), n), axis=1))
         pos = end
     out[ks_all] = parts[0] if len(parts) == 1 else np.concatenate(parts)
+    return out
+
+
+def _ranked_logits_memo(row: tuple[np.ndarray, list[float]], rank_of: dict[str, int], cands: Sequence[Candidate],
+                        memo: dict | None) -> list[float]:
+    """``_ranked_logits(row[0], rank_of, cands).tolist()``. A candidate's logit is its known features' row values
+    summed in rank order, whatever the other candidates (a row of the grouped sum is summed exactly as the same
+    1-D slice), so the same features always give the same double: with a ``memo`` (one per phrase row), logits
+    are kept under their feature sets, for the candidates that a phrase's child combinations and a second pass
+    regenerate. The sums are numpy's, done in Python (:func:`_np_sum`) where that is checked to be exact
+    (:func:`_sum_mode`)."""
+    if not cands:
+        return []
+    mode = _sum_mode()
+    if mode == "direct":
+        return _ranked_logits(row[0], rank_of, cands).tolist()
+    get = rank_of.get
+    rowl = row[1]
+    if memo is None:
+        if mode == "python":  # unknown features map to None, none to rank 0
+            return [_np_sum([rowl[r] for r in sorted(filter(None, map(get, c.feats)))]) for c in cands]
+        return _ranked_logits(row[0], rank_of, cands).tolist()
+    keys = [frozenset(c.feats) for c in cands]
+    vals = list(map(memo.get, keys))
+    if None in vals:
+        miss = [k for k, v in enumerate(vals) if v is None]
+        if mode == "python":
+            for k in miss:
+                vals[k] = memo[keys[k]] = _np_sum([rowl[r] for r in sorted(filter(None, map(get, keys[k])))])
+        else:
+            for k, v in zip(miss, _ranked_logits(row[0], rank_of, [cands[k] for k in miss]).tolist()):
+                vals[k] = memo[keys[k]] = v
+    return vals
+
+
+def _np_sum(v: list[float]) -> float:
+    """``float(np.add.reduce(np.array(v)))`` in Python, for numpy 1.x: the identity 0.0 plus numpy's pairwise
+    sum (sequential below 8 values, eight interleaved partial sums up to 128, halves above). ``sum`` is
+    CPython's: left to right in doubles, from its start value (``0`` then ``0 + v[0]``)."""
+    n = len(v)
+    if n < 8:
+        return 0.0 + sum(v)
+    return 0.0 + _pairwise(v, n)
+
+
+def _pairwise(a: list[float], n: int) -> float:
+    if n <= 128:
+        m = n - n % 8
+        if m == 8:
+            r = ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7]))
+        else:  # accumulator j adds a[j], a[j + 8], a[j + 16], ... below m, in that order
+            r = (((sum(a[8:m:8], a[0]) + sum(a[9:m:8], a[1])) + (sum(a[10:m:8], a[2]) + sum(a[11:m:8], a[3])))
+                 + ((sum(a[12:m:8], a[4]) + sum(a[13:m:8], a[5])) + (sum(a[14:m:8], a[6]) + sum(a[15:m:8], a[7]))))
+        return sum(a[m:], r) if m < n else r
+    n2 = n // 2
+    n2 -= n2 % 8
+    return _pairwise(a[:n2], n2) + _pairwise(a[n2:], n - n2)
+
+
+@functools.lru_cache(maxsize=1)
+def _sum_mode() -> str:
+    """How :func:`_ranked_logits_memo` may sum, checked once on random rows of every length up to 300 with values
+    of very different magnitudes and signed zeros (numpy and Python versions can change how they sum):
+    ``"python"`` when :func:`_np_sum` gives numpy's sums exactly and a row of a 2-D sum is summed as the same 1-D
+    array (so a logit does not depend on the other candidates and can be kept), ``"numpy"`` when only the
+    latter holds, ``"direct"`` (no memo: :func:`_ranked_logits` on all the candidates) when neither does."""
+    rng = np.random.default_rng(12345)
+    python = True
+    for n in itertools.chain(range(0, 300), rng.integers(1, 300, 200).tolist()):
+        a = rng.standard_normal(n) * 10.0 ** rng.integers(-12, 13, n)
+        if n % 5 == 0:
+            a[rng.integers(0, max(n, 1), n // 3)] = -0.0
+        if n % 31 == 0:
+            a[:] = -0.0
+        b = rng.permutation(a)
+        ref = float(np.add.reduce(a))
+        if np.add.reduce(np.stack([a, b]), axis=1).tolist() != [ref, float(np.add.reduce(b))]:
+            return "direct"
+        got = _np_sum(a.tolist())
+        if got != ref or math.copysign(1.0, got) != math.copysign(1.0, ref):
+            python = False
+    return "python" if python else "numpy"
+
+
+def _neg_logp(entry: tuple) -> float:
+    return -entry[0]
+
+
+class _Shared:
+    """What the passes over one sentence share (:meth:`Grounder._search`)."""
+
+    def __init__(self, views: dict[str, PhraseView], generated: dict | None):
+        self.views = views
+        #: Candidates and logits by (phrase, descendant sources, local sources, sibling sources), or None.
+        self.generated = generated
+        #: Per phrase: :meth:`Grounder._phrase_info`.
+        self.phrases: dict[str, tuple] = {}
+        self.lexicons: dict[tuple[str, ...], PhraseLexicon] = {}
+        self._by_str: dict[int, tuple[frozenset, list[Symbol]]] = {}
+
+    def sorted_by_str(self, syms: frozenset[Symbol]) -> list[Symbol]:
+        """``sorted(syms, key=str)``, once per grounding object."""
+        hit = self._by_str.get(id(syms))
+        if hit is None or hit[0] is not syms:
+            hit = self._by_str[id(syms)] = (syms, sorted(syms, key=str))
+        return hit[1]
+
+    def descendant_sources(self, plan: list[tuple], merged: dict[str, frozenset[Symbol]]) -> list[Source]:
+        """``_sources(sent, views, p, merged)`` from the phrase's :func:`_source_plan` (equal sources; one
+        object per source and phrase, shared between child combinations and passes)."""
+        out = []
+        for cid, d, ptype, dep, span, path, pron, first, made in plan:
+            syms = merged.get(cid)
+            if not syms:
+                continue
+            for s in self.sorted_by_str(syms):
+                src = made.get(s)
+                if src is None:
+                    src = made[s] = Source(s, cid, d, ptype, dep, span, path, pron, first=first)
+                out.append(src)
+        return out
+
+    def sibling_sources(self, sent: Sentence, views: dict[str, PhraseView], later: list[str],
+                        hyps: dict[str, list[Hyp]]) -> list[Source]:
+        """``sibling_sources`` of the later siblings' best groundings."""
+        if not later:
+            return []
+        out = []
+        for cid in later:
+            c = sent.phrase(cid)
+            first = sent.tokens[min(c.tokens)].lemma if c.tokens else ""
+            for s in sorted(_own_grounding(hyps[cid][0], cid), key=str):
+                out.append(Source(s, cid, 1, c.type, views[cid].head_dep, c.span, c.type, first=first))
+        return out
+
+
+def _own_grounding(h: Hyp, pid: str) -> frozenset[Symbol]:
+    """``h.groundings()[pid]`` for the hypothesis of phrase ``pid`` (whose own grounding comes last)."""
+    g = h.ground
+    if g and g[-1][0] == pid:
+        return g[-1][1]
+    return h.groundings()[pid]
+
+
+def _source_plan(sent: Sentence, views: dict[str, PhraseView], p) -> list[tuple]:
+    """The descendants of ``p`` in :func:`_sources`' order, each with what its sources carry."""
+    out = []
+    stack = [(c, 1, c.type) for c in sent.children(p)]
+    while stack:
+        c, d, path = stack.pop(0)
+        v = views[c.id]
+        pron = c.type == "NP" and sent.tokens[c.head].pos == "PRON" and not sent.children(c)
+        first = sent.tokens[min(c.tokens)].lemma if c.tokens else ""
+        out.append((c.id, d, c.type, v.head_dep, c.span, path, pron, first, {}))
+        stack.extend((g, d + 1, f"{g.type}<{path}" if d < 3 else path) for g in sent.children(c))
     return out
 
 
