@@ -320,6 +320,11 @@ class Generator:
             for sub in s.walk():
                 if sub not in self.recent or d < self.recent[sub]:
                     self.recent[sub] = d
+        #: Entities named in any phrase of the last sentences, by distance: "the same bin", "that one".
+        self.named: dict[Symbol, int] = {}
+        for d, s in ctx.recent_named():
+            if s not in self.named or d < self.named[s]:
+                self.named[s] = d
         last = ctx.instructions[-1].symbol if ctx.instructions else None
         self.last_object = _first_arg(last, "object") if last is not None else None
         self.last_region = _first_arg(last, "region") if last is not None else None
@@ -363,6 +368,11 @@ class Generator:
         d = self.recent.get(sym)
         if d is not None:
             feats.append(f"c:d{min(d, 3)}")
+        dn = self.named.get(sym)
+        if dn is not None:
+            feats.append(f"c:n{min(dn, 2)}")
+            if d is None:
+                feats.append("c:n_only")  # named in a phrase, not in an instruction
         if sym in self.ctx_objects:
             feats.append("c:obj1")
             if len(self.ctx_objects) == 1:
@@ -814,8 +824,44 @@ class Generator:
         return {x.symbol["ref"] for x in self.desc
                 if x.symbol.group == RELATION and isinstance(x.symbol.get("ref"), Symbol)}
 
+    def same_as_before(self) -> list[Candidate]:
+        """"Do the same for the blue ones", "same for blue cubes, but the right bin", "keep doing that for
+        the others": the previous sentence's instructions with this sentence's objects and regions in
+        their places, wrapped as they were. Returns the bare actions (to be ranked and wrapped anew)."""
+        if not self.is_root:
+            return []
+        last = self.ctx.last_goal_sentence()
+        prev = [ins.symbol for ins in self.ctx.instructions if ins.sentence == last][-2:]
+        if not prev:
+            return []
+        objs = [x for x in self.desc if x.symbol.group in (OBJECT, SET) and x.depth <= 2 and x.symbol.kind != "table"
+                and (x.symbol.kind != "object" or self.world.get(x.symbol.id).is_cube)][:3]
+        regs = self.of_group(REGION, max_depth=3)[:2]
+        bare: list[Candidate] = []
+        for sym in prev:
+            inner = _innermost_action(sym)
+            if inner is None or inner.group != ACTION or sym.kind == "sequence":
+                continue
+            for o, r in [(o, None) for o in objs] + [(None, r) for r in regs] + list(itertools.product(objs, regs)):
+                if r is not None and inner.kind not in ("place", "stack"):
+                    continue
+                obj = o.symbol if o is not None else inner.get("object")
+                reg = r.symbol if r is not None else inner.get("region")
+                if isinstance(reg, Symbol) and isinstance(reg.get("ref"), Symbol) and reg["ref"] == obj:
+                    continue
+                action = Symbol.make(inner.kind, object=obj, region=reg, arm=inner.get("arm"))
+                if action == inner:
+                    continue
+                feats = ["same:prev", f"same:{inner.kind}", "same:obj" if o is not None else "same:keep_obj",
+                         "same:reg" if r is not None else "same:keep_reg"]
+                bare.append(self.add(action, feats + ["same:bare"] if sym is not inner else feats))
+                if sym is not inner:
+                    self.add(_rewrapped(sym, action), feats + [f"same:wrap={sym.kind}"])
+        return bare
+
     def instructions(self) -> None:
         made = self.actions()
+        made += [c for c in self.same_as_before() if c not in made]
         lifted = [s for s in self.desc if s.symbol.kind in ("pick", "place", "stack", "unstack", "sort",
                                                              "sequence", "never", "whenever", "repeat", "until")]
         states = [s for s in self.desc if s.symbol.kind == "state"]
@@ -946,6 +992,16 @@ def _first_arg(sym: Symbol | None, name: str) -> Symbol | None:
         return _first_arg(sym.get("rule"), name)
     v = sym.get(name)
     return v if isinstance(v, Symbol) else None
+
+
+def _rewrapped(sym: Symbol, action: Symbol) -> Symbol:
+    """``sym`` (an action, or wrappers around one) with its innermost action replaced by ``action``."""
+    if sym.group == ACTION:
+        return action
+    rule = sym.get("rule")
+    if isinstance(rule, Symbol):
+        return sym.replace(rule=_rewrapped(rule, action))
+    return sym
 
 
 def _innermost_action(sym: Symbol | None) -> Symbol | None:

@@ -40,6 +40,27 @@ class PhraseView:
         return tuple(dict.fromkeys(w for w in self.lemmas + self.words if w not in STOP))
 
 
+#: Prepositions that introduce a destination or an arm ("in the bin", "onto r1", "with your left hand").
+_ROLE_ADP = frozenset({"in", "into", "on", "onto", "to", "with", "inside", "atop"})
+
+
+def count_features(sent: Sentence, p: Phrase) -> list[str]:
+    """How much the phrase's subtree says, for the cardinality factor (``n:`` features, which get no
+    weights in W): verbs, conjuncts, destination PPs and nouns under it, capped. "Put the yellow block
+    in the right bin and the orange one in the left bin" has two destination PPs and a conjunct, so
+    two instructions are likelier than its single verb suggests."""
+    toks = [sent.tokens[i] for i in p.tokens]
+    verbs = sum(1 for t in toks if t.pos == "VERB")
+    conj = sum(1 for t in toks if t.dep == "conj")
+    cc = sum(1 for t in toks if t.dep == "cc" or t.lemma in ("and", "n", "&"))
+    role_pp = sum(1 for t in toks if t.pos == "ADP" and t.lemma in _ROLE_ADP)
+    nouns = sum(1 for t in toks if t.pos in ("NOUN", "PROPN") or (t.pos == "PRON" and t.dep in ("dobj", "pobj")))
+    out = [f"n:verbs={min(verbs, 3)}", f"n:conj={min(conj, 2)}", f"n:cc={min(cc, 2)}",
+           f"n:role_pp={min(role_pp, 3)}", f"n:nouns={min(nouns, 4)}",
+           f"n:verbs_pp={min(verbs, 2)}_{min(role_pp, 3)}", f"n:cc_pp={min(cc, 1)}_{min(role_pp, 3)}"]
+    return out
+
+
 def phrase_views(sent: Sentence, lexicon: Lexicon | None, first_sentence: bool) -> dict[str, PhraseView]:
     """Views of every phrase of ``sent``, with their linguistic features."""
     out = {}
@@ -73,6 +94,7 @@ def phrase_views(sent: Sentence, lexicon: Lexicon | None, first_sentence: bool) 
                 feats += [f"cw={t.lemma}" for t in ctoks]
             if c.type in ("SBAR", "PP") and ctoks:
                 feats.append(f"c1_{c.type}={ctoks[0].lemma}")
+        feats += count_features(sent, p)
         out[p.id] = PhraseView(p.id, p.type, p.span, head.dep, tuple(t.lower for t in own),
                                tuple(t.lemma for t in own), tuple(dict.fromkeys(feats)))
     return out

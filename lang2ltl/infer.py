@@ -193,8 +193,9 @@ class Grounder:
         groundings of the phrases before it, so "it" can find its antecedent in the sentence."""
         t0 = time.perf_counter()
         evals0 = self.factor_evaluations
-        said = sent
-        sent = self.speller.fix(sent)  # features see "right" where the text says "rigth"
+        # "rigth", "ur", "pls" are read as "right", "your", "please", and the sentence is parsed again with
+        # them (same text and spans): the result's phrases are those of the repaired parse.
+        sent = self.speller.fix(sent)
         views = phrase_views(sent, self.lexicon, first)
         two_pass = needs_local(sent)
         # What both passes share: each phrase's scores, lexicon and first-pass admissible set, and, when
@@ -211,7 +212,7 @@ class Grounder:
         best = hyps[sent.root.id][0]
         phrases = best.groundings()
         probs = {pid: dict(pp) for pid, pp in best.probs}
-        return SentenceResult(said, phrases[sent.root.id], phrases, probs, best.logp,
+        return SentenceResult(sent, phrases[sent.root.id], phrases, probs, best.logp,
                               self.factor_evaluations - evals0, (time.perf_counter() - t0) * 1000)
 
     def _search(self, sent: Sentence, world: World, ctx: Context, first: bool, extra_sources: Sequence[Source],
@@ -393,7 +394,7 @@ class Grounder:
             for sent in parse.sentences:
                 r = self.ground_sentence(sent, world, ctx, first=sent.index == 0)
                 results.append(r)
-                ctx = advance(ctx, sent.index, r.root, sent.text)
+                ctx = advance(ctx, sent.index, r.root, sent.text, named_in(r))
         else:
             results = self._ground_flat(parse, world)
         return to_groundings(parse, results, self), results
@@ -698,6 +699,12 @@ def local_sources(sent: Sentence, views: dict[str, PhraseView], ground: dict[str
     return out
 
 
+def named_in(r: SentenceResult) -> list[Symbol]:
+    """What the sentence's phrases other than its root were grounded to (for the context's ``named``)."""
+    root = r.sentence.root.id
+    return [x for pid, syms in sorted(r.phrases.items()) if pid != root for x in sorted(syms, key=str)]
+
+
 def to_groundings(parse: Parse, results: Sequence[SentenceResult], grounder: Grounder | None = None) -> Groundings:
     sents = []
     for r in results:
@@ -762,7 +769,7 @@ class Monologue:
         sent = Sentence(len(self.texts), sent.text, sent.span, sent.tokens,
                         tuple(_renumber(p, len(self.texts)) for p in sent.phrases), sent.parse_ms)
         r = self.grounder.ground_sentence(sent, self.world, self.context, first=not self.texts)
-        self.context = advance(self.context, sent.index, r.root, sent.text)
+        self.context = advance(self.context, sent.index, r.root, sent.text, named_in(r))
         self.texts.append(sent.text)
         self.roots.append(r.root)
         sg = to_groundings(Parse(self._text, (sent,), sent.parse_ms, parse.model), [r]).sentences[0]

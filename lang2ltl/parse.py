@@ -211,6 +211,42 @@ class Parser:
         out = [_with_time(s, per) for s in out]
         return Parse(text, tuple(out), total, self.model)
 
+    def reparse(self, sent: Sentence, words: dict[int, str]) -> Sentence:
+        """``sent`` parsed again with some of its tokens' words replaced (``words``: token index ->
+        word), so spaCy tags and attaches "grab the blue block on your left" rather than "garb the
+        blue blcok on ur left". Offsets, spans and the sentence text stay those of the original text:
+        a replaced word's tokens span the word it replaces."""
+        if not words:
+            return sent
+        t0 = time.perf_counter()
+        base = sent.span[0]
+        pieces: list[str] = []
+        starts: list[int] = []   # normalized char -> original offset of a token starting there
+        ends: list[int] = [base]  # normalized char boundary -> original offset of a token ending there
+        pos = base
+
+        def copy(upto: int) -> None:
+            nonlocal pos
+            for o in range(pos, upto):
+                pieces.append(sent.text[o - base])
+                starts.append(o)
+                ends.append(o + 1)
+            pos = upto
+
+        for t in sorted(sent.tokens, key=lambda t: t.start):
+            if t.i not in words:
+                continue
+            copy(t.start)
+            new = words[t.i]
+            pieces.append(new)
+            starts.extend([t.start] * len(new))
+            ends.extend([t.end] * len(new))
+            pos = t.end
+        copy(sent.span[1])
+        doc = self.nlp("".join(pieces))
+        out = _convert(sent.index, None, sent.span[0], sent.span[1], doc, 0.0, (starts, ends, sent.text))
+        return _with_time(out, sent.parse_ms + (time.perf_counter() - t0) * 1000)
+
     def _segment(self, text: str) -> list[tuple[int, int]]:
         doc = self.nlp(text)
         spans = []
@@ -287,9 +323,19 @@ def _owns(tok, child) -> bool:
     return False
 
 
-def _convert(index: int, text: str, start: int, end: int, doc, parse_ms: float) -> Sentence:
-    tokens = tuple(Token(t.i, t.text, t.lemma_.lower() if t.lemma_ else t.lower_, t.pos_, t.tag_, t.dep_,
-                         t.head.i, start + t.idx, start + t.idx + len(t.text)) for t in doc)
+def _convert(index: int, text: str | None, start: int, end: int, doc, parse_ms: float,
+             offsets: tuple[list[int], list[int], str] | None = None) -> Sentence:
+    """The phrase tree of one parsed sentence. ``offsets`` (for :meth:`Parser.reparse`) maps the parsed
+    string's character positions back to the original text: (token starts, token ends, sentence text)."""
+    if offsets is None:
+        tokens = tuple(Token(t.i, t.text, t.lemma_.lower() if t.lemma_ else t.lower_, t.pos_, t.tag_, t.dep_,
+                             t.head.i, start + t.idx, start + t.idx + len(t.text)) for t in doc)
+        said = text[start:end]
+    else:
+        starts, ends, said = offsets
+        tokens = tuple(Token(t.i, t.text, t.lemma_.lower() if t.lemma_ else t.lower_, t.pos_, t.tag_, t.dep_,
+                             t.head.i, starts[min(t.idx, len(starts) - 1)], ends[t.idx + len(t.text)])
+                       for t in doc)
     roots = [t for t in doc if t.head.i == t.i and not t.is_space]
     phrases: list[dict[str, Any]] = []
 
@@ -355,7 +401,7 @@ def _convert(index: int, text: str, start: int, end: int, doc, parse_ms: float) 
     final = tuple(Phrase(new_id[old], rmap[old].type, rmap[old].head, rmap[old].words, rmap[old].tokens,
                          tuple(new_id[c] for c in rmap[old].children), rmap[old].span,
                          new_id[rmap[old].parent] if rmap[old].parent else None) for old in order)
-    return Sentence(index, text[start:end], (start, end), tokens, final, parse_ms)
+    return Sentence(index, said, (start, end), tokens, final, parse_ms)
 
 
 def _subtree_words(tok) -> list[int]:

@@ -1,13 +1,16 @@
-"""Spelling repair of words the model never saw: "rigth", "yelow", "blcok", "teh".
+"""Spelling repair of words the model never saw ("rigth", "yelow", "blcok", "teh") and chat shorthand.
 
 A word is repaired only when it is not an English word (WordNet, under its own
 form or spaCy's lemma) nor a function word, and a training word within one edit
 (an insertion, deletion, substitution or adjacent transposition; three-letter
 words only by transposition) is far more frequent than it (:data:`RATIO`). It is
-then replaced, for the features only, by the most frequent such word; the text,
-spans and parse stay as they were. Training repairs its own sentences the same
-way, so a typo's evidence joins its word's. The training words and their counts
-live in the model file (``meta["vocabulary"]``).
+then replaced by the most frequent such word. Chat shorthand ("u", "ur", "pls",
+"n", "w") is written out (:data:`SHORTHAND`). The sentence is then parsed again
+with the repaired words, because spaCy mis-tags and mis-attaches what it cannot
+read ("on ur left" makes "left" a verb): the text and the character spans stay
+those the speaker typed. Training repairs its own sentences the same way, so a
+typo's evidence joins its word's. The training words and their counts live in
+the model file (``meta["vocabulary"]``).
 """
 from __future__ import annotations
 
@@ -24,6 +27,9 @@ MIN_COUNT = 2
 #: ... and this many times as often as the word being repaired.
 RATIO = 5
 MIN_LEN = 3
+#: Chat shorthand for function words, written out before parsing. Only standalone tokens are replaced.
+SHORTHAND = {"u": "you", "ur": "your", "pls": "please", "plz": "please", "n": "and", "w": "with", "thx": "thanks",
+             "b4": "before", "r": "are"}
 
 
 @functools.lru_cache(maxsize=1)
@@ -63,10 +69,18 @@ def _transpositions(w: str) -> set[str]:
 
 
 class Speller:
-    def __init__(self, vocab: dict[str, list], lexicon: Lexicon | None):
+    def __init__(self, vocab: dict[str, list], lexicon: Lexicon | None, parser=None):
         self.vocab = vocab or {}
         self.lexicon = lexicon
         self._cache: dict[str, str | None] = {}
+        self._parser = parser
+
+    @property
+    def parser(self):
+        if self._parser is None:
+            from .parse import Parser
+            self._parser = Parser()  # the spaCy pipeline is loaded once per process
+        return self._parser
 
     def known(self, word: str, lemma: str) -> bool:
         if word in _function_words() or lemma in _function_words():
@@ -87,22 +101,21 @@ class Speller:
         self._cache[word] = out
         return out
 
-    def fix(self, sent: Sentence) -> Sentence:
-        """The sentence with unknown misspelt tokens replaced by their repairs (same spans and tree)."""
-        if not self.vocab:
-            return sent
-        toks = list(sent.tokens)
-        changed = False
-        for k, t in enumerate(toks):
+    def repairs(self, sent: Sentence) -> dict[int, str]:
+        """Token index -> the word to read instead: shorthand written out, misspelt words repaired."""
+        out: dict[int, str] = {}
+        for t in sent.tokens:
             w = t.lower
-            if len(w) < MIN_LEN or not w.isalpha():
-                continue
-            if self.known(w, t.lemma):
-                continue
-            r = self.repair(w)
-            if r is not None:
-                toks[k] = replace(t, text=r, lemma=self.vocab[r][1])
-                changed = True
-        if not changed:
+            new = SHORTHAND.get(w)
+            if new is None and self.vocab and len(w) >= MIN_LEN and w.isalpha() and not self.known(w, t.lemma):
+                new = self.repair(w)
+            if new is not None and new != w:
+                out[t.i] = new.capitalize() if t.text[:1].isupper() else new
+        return out
+
+    def fix(self, sent: Sentence) -> Sentence:
+        """The sentence parsed again with its repairs (the same text and character spans), or itself."""
+        words = self.repairs(sent)
+        if not words:
             return sent
-        return Sentence(sent.index, sent.text, sent.span, tuple(toks), sent.phrases, sent.parse_ms)
+        return self.parser.reparse(sent, words)

@@ -22,7 +22,7 @@ import random
 import time
 from collections import Counter, defaultdict
 from dataclasses import dataclass, field
-from typing import Any, Iterable, Sequence
+from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
 import scipy.sparse as sp
@@ -138,21 +138,27 @@ def align(text: str, sent: Sentence, annotated: Sequence[tuple[tuple[int, int], 
     return gold, len(annotated) - len(used_a)
 
 
-def aligned_sentences(entries: Iterable, parser: Parser | None = None) -> list[AlignedSentence]:
-    """Parse and align every sentence of the corpus entries (true context threaded through)."""
+def aligned_sentences(entries: Iterable, parser: Parser | None = None,
+                      normalize: Callable[[Sentence], Sentence] | None = None,
+                      parses: Sequence | None = None) -> list[AlignedSentence]:
+    """Parse and align every sentence of the corpus entries (true context threaded through).
+    ``normalize`` (spelling repair, :meth:`Speller.fix`) may parse a sentence again before alignment;
+    ``parses`` are the entries' parses when the caller has them already."""
     parser = parser or Parser()
     out = []
-    for e in entries:
+    for k, e in enumerate(entries):
         world = e.world()
-        parse = parser.parse(e.text, [s.span for s in e.sentences])
+        parse = parses[k] if parses is not None else parser.parse(e.text, [s.span for s in e.sentences])
         ctx = Context()
         for i, (sent, ann) in enumerate(zip(parse.sentences, e.sentences)):
+            if normalize is not None:
+                sent = normalize(sent)
             annotated = [(p.span, tuple(parse_symbol(t, world) for t in p.symbols)) for p in ann.phrases]
             gold, unmatched = align(e.text, sent, annotated, ann.span)
             root = frozenset(parse_symbol(t, world) for t in ann.root.symbols)
             gold[sent.root.id] = root
             out.append(AlignedSentence(sent, world, gold, root, i == 0, ctx, e.id, unmatched))
-            ctx = advance(ctx, i, root, sent.text)
+            ctx = advance(ctx, i, root, sent.text, [x for _, syms in annotated for x in syms])
     return out
 
 
@@ -295,6 +301,36 @@ def build_examples(data: Sequence[AlignedSentence], anchors: dict[str, frozenset
     return b
 
 
+#: Below this many sentences the round-2 predictions are made in this process (forking costs more).
+PARALLEL_MIN = 400
+_FORKED: tuple | None = None
+
+
+def _predict_chunk(bounds: tuple[int, int]) -> list[dict[str, frozenset[Symbol]]]:
+    g, data = _FORKED
+    return [g.ground_sentence(a.sentence, a.world, a.context, a.first).phrases for a in data[bounds[0]:bounds[1]]]
+
+
+def predict_phrases(g, data: Sequence[AlignedSentence], workers: int | None = None) -> list[dict[str, frozenset[Symbol]]]:
+    """Every training sentence grounded by the first-round model (with its true context). Sentences are
+    independent, so on a multi-core machine forked workers share them; the results are the same."""
+    global _FORKED
+    import multiprocessing
+    import os
+    workers = workers if workers is not None else min(2, os.cpu_count() or 1)
+    if workers < 2 or len(data) < PARALLEL_MIN or "fork" not in multiprocessing.get_all_start_methods():
+        return [g.ground_sentence(a.sentence, a.world, a.context, a.first).phrases for a in data]
+    step = -(-len(data) // (2 * workers))
+    chunks = [(i, min(i + step, len(data))) for i in range(0, len(data), step)]
+    _FORKED = (g, data)
+    try:
+        with multiprocessing.get_context("fork").Pool(workers) as pool:
+            parts = pool.map(_predict_chunk, chunks)
+    finally:
+        _FORKED = None
+    return [p for part in parts for p in part]
+
+
 def _names(index: dict[str, int]) -> list[str]:
     out = [""] * len(index)
     for f, i in index.items():
@@ -355,11 +391,13 @@ def train(entries: Sequence, l2: float = L2, max_iter: int = MAX_ITER, negative_
     """
     t0 = time.perf_counter()
     lex = load_lexicon() if lexicon is True else (lexicon or None)
-    data = aligned_sentences(entries, parser)
-    vocab = vocabulary(a.sentence for a in data)
-    speller = Speller(vocab, lex)
-    for a in data:  # misspelt words train as the words they misspell
-        a.sentence = speller.fix(a.sentence)
+    parser = parser or Parser()
+    entries = list(entries)
+    parses = [parser.parse(e.text, [x.span for x in e.sentences]) for e in entries]
+    vocab = vocabulary(s for p in parses for s in p.sentences)
+    speller = Speller(vocab, lex, parser)
+    # Misspelt words and shorthand train as the words they stand for, parsed as such.
+    data = aligned_sentences(entries, parser, speller.fix, parses)
     t_parse = time.perf_counter()
     anchors = learn_anchors(data)
     avoid = set(avoid_words) if avoid_words is not None else _holdout_words()
@@ -389,7 +427,7 @@ def train(entries: Sequence, l2: float = L2, max_iter: int = MAX_ITER, negative_
         first = Model(ling_index, sym_index, W, anchors, RW, rule_sym, CW, {})
         from .infer import Grounder
         g = Grounder(first, beam=beam, mode="mdcg", lexicon=lex)
-        predicted = [g.ground_sentence(a.sentence, a.world, a.context, a.first).phrases for a in data]
+        predicted = predict_phrases(g, data)
         t_predict = time.perf_counter()
         b2 = build_examples(data, anchors, lex, rules=False, predicted=predicted, unseen_rate=unseen_rate,
                             avoid=avoid, seed=1)

@@ -87,6 +87,33 @@ def _tiny_dataset(rng):
     return Dataset(L, Q, rows, y, rng.random(20) + 0.5)
 
 
+def test_objective_over_repeated_phrase_rows_equals_a_per_candidate_reference():
+    """Phrases with the same linguistic features share one row of L @ W; the value and the gradient
+    are still those of the plain per-candidate sums."""
+    rng = np.random.default_rng(3)
+    base = (rng.random((4, 6)) < 0.5).astype(float)
+    L = sp.csr_matrix(base[[0, 1, 0, 2, 1, 3, 0]])            # 7 phrases, 4 distinct rows
+    n_c, n_q = 25, 5
+    phrase = rng.integers(0, 7, n_c)
+    Q = sp.csr_matrix((rng.random((n_c, n_q)) < 0.5).astype(float))
+    y = (rng.random(n_c) < 0.4).astype(float)
+    w = rng.random(n_c) + 0.5
+    data = Dataset(L, Q, phrase, y, w)
+    assert data.Lu.shape[0] == 4
+    theta = rng.normal(0, 0.5, 6 * n_q)
+    W = theta.reshape(6, n_q)
+    value, grad = 0.5 * 0.3 * float(theta @ theta), 0.3 * theta.copy()
+    Ld, Qd = L.toarray(), Q.toarray()
+    for i in range(n_c):
+        z = float(Ld[phrase[i]] @ W @ Qd[i])
+        sgn = 1.0 if y[i] > 0 else -1.0
+        value += w[i] * math.log1p(math.exp(-sgn * z))
+        grad += w[i] * (1 / (1 + math.exp(-z)) - y[i]) * np.outer(Ld[phrase[i]], Qd[i]).ravel()
+    got_value, got_grad = objective(theta, data, 0.3)
+    assert math.isclose(got_value, value, rel_tol=1e-12)
+    assert np.allclose(got_grad, grad, rtol=1e-12, atol=1e-12)
+
+
 def test_gradient_matches_finite_differences():
     rng = np.random.default_rng(0)
     data = _tiny_dataset(rng)
@@ -276,9 +303,9 @@ def test_the_first_pass_belief_in_an_instruction_moves_the_roots_count_off_nothi
 
 
 def test_spelling_repairs_only_unknown_words():
-    """A misspelling nothing knows becomes the much more frequent training word one edit away (features
-    only: the sentence keeps its text and spans); English words, function words and frequent
-    training words stay."""
+    """A misspelling nothing knows becomes the much more frequent training word one edit away, and the
+    sentence is parsed again with it; the text and the character spans stay the speaker's. English
+    words, function words and frequent training words stay."""
     from lang2ltl.lexicon import load_lexicon
     from lang2ltl.spelling import Speller, vocabulary
     train = Parser().parse("Put the yellow block on the right. Put the yellow block right there. Unstack it.")
@@ -288,7 +315,64 @@ def test_spelling_repairs_only_unknown_words():
     fixed = sp_.fix(sent)
     assert [t.lemma for t in fixed.tokens] == ["put", "the", "yellow", "block", "on", "the", "right"]
     assert [(t.start, t.end) for t in fixed.tokens] == [(t.start, t.end) for t in sent.tokens]
-    assert fixed.phrases == sent.phrases and fixed.text == sent.text
+    assert fixed.text == sent.text and fixed.span == sent.span
     same = Parser().parse("unstack the bloc").sentences[0]  # "unstack" was trained; "bloc" is English
     assert sp_.fix(same) is same
-    assert Speller({}, load_lexicon()).fix(sent) is sent  # a model without a vocabulary repairs nothing
+    assert Speller({}, load_lexicon()).fix(sent) is sent  # a model without a vocabulary repairs no typos
+
+
+def test_shorthand_is_written_out_and_parsed_again_with_the_original_spans(parser):
+    """spaCy reads "on ur left" with "left" as a verb; written out ("on your left") the relation is a
+    noun phrase under its preposition again, while every token and phrase keeps the typed offsets."""
+    from lang2ltl.spelling import Speller
+    text = "Pick up the red one. stack the 2 on ur left pls"
+    sent = parser.parse(text).sentences[1]
+    left = next(t for t in sent.tokens if t.text == "left")
+    assert left.pos == "VERB"                      # the misparse the repair is for
+    fixed = Speller({}, None, parser).fix(sent)
+    words = {text[t.start:t.end]: t for t in fixed.tokens}
+    assert words["ur"].text == "your" and words["pls"].text == "please"
+    assert words["left"].pos != "VERB" and words["left"].dep == "pobj"
+    pp = next(p for p in fixed.phrases if p.type == "PP")
+    assert text[pp.span[0]:pp.span[1]] == "on ur left"
+    assert fixed.text == sent.text == text[fixed.span[0]:fixed.span[1]]
+    assert all(text[p.span[0]:p.span[1]].strip() == text[p.span[0]:p.span[1]] for p in fixed.phrases)
+
+
+def test_reparse_maps_replaced_words_to_the_words_they_replace(parser):
+    """A replacement of another length ("u" -> "you", "w" -> "with") spans the typed word exactly,
+    and the words after it keep their offsets."""
+    text = "can u put it in the bin w ur left hand"
+    sent = parser.parse(text).sentences[0]
+    words = {t.i: w for t, w in ((t, {"u": "you", "w": "with", "ur": "your"}.get(t.text)) for t in sent.tokens) if w}
+    again = parser.reparse(sent, words)
+    assert [text[t.start:t.end] for t in again.tokens] == text.split()
+    assert [t.text for t in again.tokens] == "can you put it in the bin with your left hand".split()
+    assert parser.reparse(sent, {}) is sent
+
+
+def test_count_features_reach_the_cardinality_factor_only(parser):
+    """``n:`` features (verbs, conjuncts, destination PPs under a phrase) describe how many symbols a
+    phrase grounds to: the training objective gives them no weights against symbol features."""
+    from lang2ltl.model import allowed_pair
+    sent = parser.parse("Put the yellow block in the right bin and the orange one in the left bin.").sentences[0]
+    ling = phrase_views(sent, None, True)[sent.root.id].ling
+    assert "n:role_pp=2" in ling and "n:verbs=1" in ling
+    assert not allowed_pair("n:role_pp=2", "k=place") and allowed_pair("w=put", "k=place")
+
+
+def test_a_bin_named_in_an_earlier_description_is_a_context_feature_of_the_same_bin(parser):
+    """"The red one in the left bin stays. Put the blue one in the same bin": ``left_bin`` was named
+    one sentence ago (inside a noun phrase, not by an instruction), which ``c:n1`` says; the right
+    bin was not named."""
+    from lang2ltl.discourse import advance
+    ctx = advance(Context(), 0, [parse_symbol("never(pick(object=r1))", WORLD)], "the red one stays",
+                  named=[parse_symbol("r1", WORLD), parse_symbol("left_bin", WORLD)])
+    sent = parser.parse("Put the blue one in the same bin.").sentences[0]
+    views = phrase_views(sent, None, False)
+    np_ = next(p for p in sent.phrases if p.type == "NP" and "bin" in views[p.id].words)
+    v = views[np_.id]
+    gen = Generator(WorldFeatures(WORLD), ctx, PhraseLexicon(v.content_words, {}, None, {}), v.type, v.span, [])
+    feats = {str(c.symbol): c.feats for c in gen.generate()}
+    assert "c:n1" in feats["left_bin"] and "c:n_only" in feats["left_bin"]
+    assert not any(f.startswith("c:n") for f in feats["right_bin"])
