@@ -376,3 +376,18 @@ def test_a_bin_named_in_an_earlier_description_is_a_context_feature_of_the_same_
     feats = {str(c.symbol): c.feats for c in gen.generate()}
     assert "c:n1" in feats["left_bin"] and "c:n_only" in feats["left_bin"]
     assert not any(f.startswith("c:n") for f in feats["right_bin"])
+
+
+def test_round_two_predictions_are_the_same_in_forked_workers(monkeypatch):
+    """The first-round model grounds every training sentence; shared between two forked workers the
+    predictions are the ones a single process makes, in the same order."""
+    from corpora.format import load_corpus
+    from lang2ltl import train as train_mod
+    entries = load_corpus(None)[:12]
+    data = train_mod.aligned_sentences(entries)
+    g = Grounder(load_model(), mode="mdcg")
+    monkeypatch.setattr(train_mod, "PARALLEL_MIN", 1)
+    serial = train_mod.predict_phrases(g, data, workers=1)
+    forked = train_mod.predict_phrases(g, data, workers=2)
+    assert len(serial) == len(data) and forked == serial
+    assert any(p for p in serial)
