@@ -27,7 +27,7 @@ import heapq
 import itertools
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Iterable, Sequence
 
 import numpy as np
@@ -412,9 +412,12 @@ class Grounder:
                     if s.group in ("object", "set"):
                         entities.append(Source(s, pid, 3, p.type, "other", (-1, -1)))
         out = []
-        for s in parse.sentences:
+        for s, first in zip(parse.sentences, first_pass):
             others = [e for e in entities if not e.phrase.startswith(f"s{s.index}.")]
-            out.append(self.ground_sentence(s, world, Context(), first=s.index == 0, extra_sources=others))
+            r = self.ground_sentence(s, world, Context(), first=s.index == 0, extra_sources=others)
+            # The first pass is part of flat DCG's work: its factor evaluations and time count too.
+            out.append(replace(r, factor_evaluations=r.factor_evaluations + first.factor_evaluations,
+                               ground_ms=r.ground_ms + first.ground_ms))
         return out
 
 

@@ -391,3 +391,16 @@ def test_round_two_predictions_are_the_same_in_forked_workers(monkeypatch):
     forked = train_mod.predict_phrases(g, data, workers=2)
     assert len(serial) == len(data) and forked == serial
     assert any(p for p in serial)
+
+
+def test_flat_dcg_counts_the_work_of_both_its_passes(parser):
+    """Flat DCG grounds each sentence once alone (to collect every sentence's entities) and again
+    with the other sentences' entities: its factor evaluations (and time) are those of both passes."""
+    model = load_model()
+    text = "Pick up the red one on the left. Put it in the right bin."
+    parse = parser.parse(text)
+    flat = Grounder(model, 3, "dcg")
+    _, results = flat.ground(parse, WORLD)
+    for sent, r in zip(parse.sentences, results):
+        alone = Grounder(model, 3, "dcg").ground_sentence(sent, WORLD, Context(), first=sent.index == 0)
+        assert r.factor_evaluations > alone.factor_evaluations
