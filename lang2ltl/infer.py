@@ -637,17 +637,9 @@ def _child_combos(lists: list[list[Hyp]], k: int) -> list[tuple[float, tuple[Hyp
 
 def _sources(sent: Sentence, views: dict[str, PhraseView], p, merged: dict[str, frozenset[Symbol]]) -> list[Source]:
     """Every grounding below ``p``, with its depth, phrase type, path and whether it is a pronoun."""
-    out = []
-    stack = [(c, 1, c.type) for c in sent.children(p)]
-    while stack:
-        c, d, path = stack.pop(0)
-        v = views[c.id]
-        pron = c.type == "NP" and sent.tokens[c.head].pos == "PRON" and not sent.children(c)
-        first = sent.tokens[min(c.tokens)].lemma if c.tokens else ""
-        for s in sorted(merged.get(c.id, ()), key=str):
-            out.append(Source(s, c.id, d, c.type, v.head_dep, c.span, path, pron, first=first))
-        stack.extend((g, d + 1, f"{g.type}<{path}" if d < 3 else path) for g in sent.children(c))
-    return out
+    return [Source(s, cid, d, ptype, dep, span, path, pron, first=first)
+            for cid, d, ptype, dep, span, path, pron, first, _ in _source_plan(sent, views, p)
+            for s in sorted(merged.get(cid, ()), key=str)]
 
 
 def _later_siblings(sent: Sentence, p) -> list[str]:
