@@ -25,6 +25,7 @@ import re
 import statistics
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -200,6 +201,12 @@ class HeldParser:
             sents.append(Sentence(s.index, text[a:b], (a, b), tuple(toks), phrases, s.parse_ms))
         return Parse(text, tuple(sents), p.parse_ms, p.model)
 
+    def reparse(self, sent: Sentence, words: dict[int, str]) -> Sentence:
+        """Spelling repairs keep the held parse: only the words change (tags and tree stay)."""
+        toks = tuple(replace(t, text=words[t.i], lemma=words[t.i].lower()) if t.i in words else t
+                     for t in sent.tokens)
+        return Sentence(sent.index, sent.text, sent.span, toks, sent.phrases, sent.parse_ms)
+
 
 def nonce(entries) -> None:
     section("Nonce test")
@@ -213,7 +220,9 @@ def nonce(entries) -> None:
     for label, parser in (("spaCy parses the invented text", Parser()),
                           ("the original parse, invented words", HeldParser(info))):
         model = train([nz[e.id] for e in train_set], avoid_words=(), parser=parser)
-        acc = evaluate_entries(Grounder(model), [nz[e.id] for e in test], parser, outcomes=False,
+        g = Grounder(model)
+        g.speller.parser = parser  # repaired words are parsed the way the variant parses
+        acc = evaluate_entries(g, [nz[e.id] for e in test], parser, outcomes=False,
                                spacy_segmentation=False).sentence_accuracy
         rows.append(["invented words", label, pct(acc), f"{100 * (acc - base):+.1f}"])
         OUT["nonce"][label] = {"accuracy": acc, "within_5_points": abs(acc - base) <= 0.05}

@@ -77,10 +77,15 @@ class Speller:
 
     @property
     def parser(self):
+        """What parses repaired sentences again (anything with ``reparse``; spaCy's by default)."""
         if self._parser is None:
             from .parse import Parser
             self._parser = Parser()  # the spaCy pipeline is loaded once per process
         return self._parser
+
+    @parser.setter
+    def parser(self, parser) -> None:
+        self._parser = parser
 
     def known(self, word: str, lemma: str) -> bool:
         if word in _function_words() or lemma in _function_words():
