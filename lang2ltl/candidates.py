@@ -44,6 +44,9 @@ _WRAPPERS = ("never", "whenever", "repeat")
 TOP_ACTIONS = 4
 _ATOM_SYMBOLS = tuple(Symbol(r) for r in _ATOM_RELATIONS)
 _MARKER_SYMBOLS = tuple(Symbol(m) for m in _MARKERS)
+_TABLE_SYMBOL = Symbol("table")
+_CANCEL_SYMBOL = Symbol("cancel")
+_new_candidate = object.__new__
 _REL_ORDER = ("syn", "kind_of", "similar", "has_kind", "thesaurus", "typo", "cousin")
 
 
@@ -165,12 +168,247 @@ class WorldFeatures:
     def set_size(self, sym: Symbol) -> int:
         n = self._set_sizes.get(sym)
         if n is None:
-            n = self._set_sizes[sym] = len([c for c in self.present_cubes if _set_member(self.world, c, sym)])
+            n = self._set_sizes[sym] = len([c for c in self.present_cubes if self.set_member(c, sym)])
         return n
+
+    def set_member(self, cube: str, sym: Symbol) -> bool:
+        """:func:`_set_member` in this world, kept per arguments."""
+        key = (cube, sym)
+        out = self._members.get(key)
+        if out is None:
+            out = self._members[key] = self._set_member(cube, sym)
+        return out
+
+    def _set_member(self, cube: str, sym: Symbol) -> bool:
+        o = self.world.get(cube)
+        colour = sym.get("colour")
+        if colour is not None and o.color != colour:
+            return False
+        rel = sym.get("rel")
+        if isinstance(rel, Symbol):
+            among = self._all_present if colour is None else self.cubes_of_colour(colour)
+            if not self.satisfies(cube, rel, among):
+                return False
+        exc = sym.get("except")
+        if isinstance(exc, Symbol):
+            if exc.kind == "object" and exc.id == cube:
+                return False
+            if exc.group == SET and self.set_member(cube, exc):
+                return False
+        return True
+
+    @cached_property
+    def _all_present(self) -> tuple[str, ...]:
+        return tuple(self.present_cubes)
+
+    @cached_property
+    def _members(self) -> dict[tuple[str, Symbol], bool]:
+        return {}
 
     @cached_property
     def _set_sizes(self) -> dict[Symbol, int]:
         return {}
+
+    # What generation asks of the world for every phrase and child combination, computed once per world.
+    @cached_property
+    def object_symbols(self) -> tuple[Symbol, ...]:
+        """``Symbol.obj(i)`` for every world id, in world order."""
+        return tuple(Symbol.obj(i) for i in self.world.ids)
+
+    @cached_property
+    def missing_entries(self) -> tuple[tuple[Symbol, str | None, tuple[str, ...]], ...]:
+        """Per missing description: the symbol, its colour and the features :meth:`Generator.entities` gives it."""
+        return tuple((m, m.get("colour"), (f"oc={m.get('colour')}" if m.get("colour") else "oc=none",
+                                           f"ot={m.get('type')}")) for m in self.space.missing)
+
+    @cached_property
+    def arm_entries(self) -> tuple[tuple[Symbol, tuple[str, ...]], ...]:
+        return tuple((a, (f"arm={a.get('arm')}",)) for a in self.space.arms)
+
+    @cached_property
+    def set_bases(self) -> tuple[tuple[Symbol, str | None, Symbol, tuple[str, ...]], ...]:
+        """The unrestricted sets (every cube, every cube of a colour): each with its colour, its ``rest`` symbol
+        and that symbol's features."""
+        bases = [Symbol.make("all", type="cube")] + [Symbol.make("all", colour=c) for c in self.world.colours]
+        return tuple((b, b.get("colour"), Symbol("rest", b.args),
+                      tuple(["k=rest"] + [f"oc={b.get('colour')}"] * bool(b.get("colour")))) for b in bases)
+
+    @cached_property
+    def act_object_feats(self) -> dict[str, tuple[str, ...]]:
+        """Per object id: the ``act:o_sp:*`` features of an action on it (:meth:`Generator.action_features`)."""
+        keep = ("sp:on_table", "sp:in_bin", "sp:on_cube", "sp:held", "sp:has_above", "sp:arriving")
+        return {oid: tuple(f"act:o_{x}" for x in feats if x.startswith("sp:") and x in keep)
+                for oid, feats in self.object_feats.items()}
+
+    def satisfies(self, oid: str, rel: Symbol, among: tuple[str, ...]) -> bool:
+        """:func:`satisfies` (a function of the world and its arguments), kept per arguments."""
+        key = (oid, rel, among)
+        out = self._satisfies.get(key)
+        if out is None:
+            out = self._satisfies[key] = satisfies(self.world, oid, rel, among)
+        return out
+
+    @cached_property
+    def _satisfies(self) -> dict[tuple, bool]:
+        return {}
+
+    def context_info(self, ctx: Context) -> "_ContextInfo":
+        """What :class:`Generator` reads of a context (one context at a time is kept: a sentence's phrases
+        share it). Contexts are immutable."""
+        hit = self._context
+        if hit is not None and hit[0] is ctx:
+            return hit[1]
+        info = _ContextInfo(ctx)
+        self._context = (ctx, info)
+        return info
+
+    _context: tuple[Context, "_ContextInfo"] | None = None
+
+    def never_patterns(self, objs: tuple[Symbol, ...], regs: tuple[Symbol, ...], arms: tuple[Symbol, ...]) -> list:
+        """:meth:`Generator.never_patterns` with each pattern's ``never`` symbol, a function of the symbols of
+        the phrase's objects, regions and arms, kept per those symbols (shared: callers must not modify it)."""
+        key = (objs, regs, arms)
+        out = self._never.get(key)
+        if out is None:
+            if len(self._never) > 4096:
+                self._never.clear()
+            out = self._never[key] = [(p, f, Symbol("never", (("rule", p),))) for p, f in _never_patterns(objs, regs, arms)]
+        return out
+
+    @cached_property
+    def _never(self) -> dict[tuple, list]:
+        return {}
+
+    # Composed symbols, made once per world: the candidates of every child combination rebuild the same ones
+    # (a symbol is immutable; one object per value also makes the later lookups cheaper).
+    def action(self, kind: str, obj: Symbol, reg: Symbol | None, arm: str | None) -> Symbol:
+        """``Symbol.make(kind, object=obj, region=reg, arm=arm)``."""
+        key = (kind, obj, reg, arm)
+        out = self._symbols.get(key)
+        if out is None:
+            out = self._intern(key, Symbol.make(kind, object=obj, region=reg, arm=arm))
+        return out
+
+    def wrapped(self, kind: str, rule: Symbol) -> Symbol:
+        """``Symbol(kind, (("rule", rule),))``."""
+        key = (kind, rule)
+        out = self._symbols.get(key)
+        if out is None:
+            out = self._intern(key, Symbol(kind, (("rule", rule),)))
+        return out
+
+    def ref_relation(self, kind: str, ref: Symbol) -> Symbol:
+        """``Symbol(kind, (("ref", ref),))``."""
+        key = (kind, "ref", ref)
+        out = self._symbols.get(key)
+        if out is None:
+            out = self._intern(key, Symbol(kind, (("ref", ref),)))
+        return out
+
+    def region(self, kind: str, ref_id: str) -> Symbol:
+        """``region_sym(kind, ref_id)``."""
+        key = (kind, "region", ref_id)
+        out = self._symbols.get(key)
+        if out is None:
+            out = self._intern(key, region_sym(kind, ref_id))
+        return out
+
+    def _intern(self, key: tuple, sym: Symbol) -> Symbol:
+        if len(self._symbols) > 200_000:
+            self._symbols.clear()
+        self._symbols[key] = sym
+        return sym
+
+    @cached_property
+    def _symbols(self) -> dict[tuple, Symbol]:
+        return {}
+
+
+class _ContextInfo:
+    """The roles of a context that :class:`Generator` uses, computed once per context (shared by the
+    generators of its phrases: nobody may modify them)."""
+
+    def __init__(self, ctx: Context):
+        self.recent: dict[Symbol, int] = {}
+        for d, s in ctx.recent_entities():
+            for sub in s.walk():
+                if sub not in self.recent or d < self.recent[sub]:
+                    self.recent[sub] = d
+        self.named: dict[Symbol, int] = {}
+        for d, s in ctx.recent_named():
+            if s not in self.named or d < self.named[s]:
+                self.named[s] = d
+        last = ctx.instructions[-1].symbol if ctx.instructions else None
+        self.last_object = _first_arg(last, "object") if last is not None else None
+        self.last_region = _first_arg(last, "region") if last is not None else None
+        self.last_kind = _innermost_action(last).kind if last is not None and _innermost_action(last) else None
+        last_sentence = ctx.last_goal_sentence()
+        self.ctx_objects: set[Symbol] = set()
+        self.ctx_regions: set[Symbol] = set()
+        self.ctx_held: set[Symbol] = set()
+        for ins in ctx.instructions:
+            if ins.sentence != last_sentence:
+                continue
+            for act in _actions_in(ins.symbol):
+                obj, reg = act.get("object"), act.get("region")
+                if isinstance(obj, Symbol):
+                    self.ctx_objects.add(obj)
+                    if act.kind == "pick":
+                        self.ctx_held.add(obj)
+                if isinstance(reg, Symbol):
+                    self.ctx_regions.add(reg)
+                    if isinstance(reg.get("ref"), Symbol):
+                        self.ctx_regions.add(reg["ref"])
+        self._objects: dict[Symbol, tuple] = {}
+        self._other: dict[Symbol, tuple[str, ...]] = {}
+
+    def object_part(self, wf: WorldFeatures, sym: Symbol, oid: str) -> tuple:
+        """``(features, d, o)``: the first features of :meth:`Generator.object_features` (the world's facts and
+        the context's roles), the object's distance in the context (or None) and the world object."""
+        out = self._objects.get(sym)
+        if out is not None:
+            return out
+        world = wf.world
+        feats = list(wf.object_feats.get(oid, ()))
+        d = self.recent.get(sym)
+        if d is not None:
+            feats.append(f"c:d{min(d, 3)}")
+        dn = self.named.get(sym)
+        if dn is not None:
+            feats.append(f"c:n{min(dn, 2)}")
+            if d is None:
+                feats.append("c:n_only")  # named in a phrase, not in an instruction
+        if sym in self.ctx_objects:
+            feats.append("c:obj1")
+            if len(self.ctx_objects) == 1:
+                feats.append("c:only_obj1")
+        elif any(s.group == SET and wf.set_member(oid, s) for s in self.ctx_objects
+                 if world.get(oid).is_cube):
+            feats.append("c:in_set1")
+        if sym in self.ctx_held:
+            feats.append("c:held1")
+        if sym in self.ctx_regions:
+            feats.append("c:tgt1")
+        out = self._objects[sym] = (tuple(feats), d, world.get(oid))
+        return out
+
+    def other(self, world: World, sym: Symbol, o: WorldObject) -> tuple[str, ...]:
+        """``c:other1`` (another object of the same type and colour was mentioned one sentence ago) or
+        ``c:other1_t`` (of the same type), for an object not in the context."""
+        out = self._other.get(sym)
+        if out is None:
+            oid = o.id
+            if any(isinstance(s, Symbol) and s.kind == "object" and dd == 1 and s.id in world
+                   and world.get(s.id).type == o.type and s.id != oid
+                   and world.get(s.id).color == o.color for s, dd in self.recent.items()):
+                out = ("c:other1",)
+            elif any(isinstance(s, Symbol) and s.kind == "object" and dd == 1 and s.id in world
+                     and world.get(s.id).type == o.type for s, dd in self.recent.items()):
+                out = ("c:other1_t",)
+            else:
+                out = ()
+            self._other[sym] = out
+        return out
 
 
 def _set_member(world: World, cube: str, sym: Symbol) -> bool:
@@ -215,6 +453,33 @@ def lexical_properties(sym: Symbol) -> list[str]:
     return props
 
 
+_LEX_SETS = frozenset(("all", "rest", "missing"))
+_LEX_WRAPPED = frozenset(_WRAPPERS + ("until",))
+
+
+def _base_key(sym: Symbol, world: World) -> tuple:
+    """What :meth:`PhraseLexicon.base_features` of ``sym`` depends on: the kind (hence the group) and the
+    values that :func:`lexical_properties` and an object's world facts read. Symbols with the same key have
+    the same base features."""
+    k = sym.kind
+    if k == "object":
+        oid = sym.id
+        if oid in world:
+            o = world.get(oid)
+            return (k, True, o.type, o.color or None)
+        return (k, False)
+    if k in _LEX_SETS:
+        return (k, sym.get("colour") or None, sym.get("type") or None)
+    if k == "arm":
+        return (k, sym.get("arm"))
+    if k in _LEX_WRAPPED:
+        inner = sym.get("rule")
+        return (k, inner.kind if isinstance(inner, Symbol) else None)
+    if sym.group == ACTION:
+        return (k, sym.get("arm") or None)
+    return (k,)
+
+
 class PhraseLexicon:
     """For one phrase: which learned properties its words match, and how (cached per word)."""
 
@@ -226,6 +491,8 @@ class PhraseLexicon:
         self._memo: dict[str, list[str]] = {}
         self._base: dict[Symbol, frozenset[str]] = {}
         self._base_world: World | None = None
+        #: Base features by :func:`_base_key` (which includes an object's type and colour: no world needed).
+        self._by_key: dict[tuple, frozenset[str]] = {}
         self.anchors = anchors
         self.lexicon = lexicon
         self.cache = cache
@@ -245,19 +512,24 @@ class PhraseLexicon:
     def base_features(self, sym: Symbol, world: World) -> frozenset[str]:
         """A new candidate's own features: its kind and group and the learned-lexicon features of its
         properties (an object's type and colour from ``world``). Kept per symbol for this phrase (the
-        candidates of every child combination share most symbols) and shared: callers must not modify it."""
+        candidates of every child combination share most symbols) and per :func:`_base_key` (what they depend
+        on: composed symbols of the same kind share them). Shared: callers must not modify it."""
         if world is not self._base_world:
             self._base, self._base_world = {}, world
         out = self._base.get(sym)
         if out is None:
-            feats = {f"k={sym.kind}", f"g={sym.group}"}
-            props = lexical_properties(sym)
-            if sym.kind == "object" and sym.id in world:
-                o = world.get(sym.id)
-                props = props + [f"ot={o.type}"] + ([f"oc={o.color}"] if o.color else [])
-            for prop in props:
-                feats.update(self.features(prop))
-            out = self._base[sym] = frozenset(feats)
+            key = _base_key(sym, world)
+            out = self._by_key.get(key)
+            if out is None:
+                feats = {f"k={sym.kind}", f"g={sym.group}"}
+                props = lexical_properties(sym)
+                if sym.kind == "object" and sym.id in world:
+                    o = world.get(sym.id)
+                    props = props + [f"ot={o.type}"] + ([f"oc={o.color}"] if o.color else [])
+                for prop in props:
+                    feats.update(self.features(prop))
+                out = self._by_key[key] = frozenset(feats)
+            self._base[sym] = out
         return out
 
     def _features(self, prop: str) -> list[str]:
@@ -315,125 +587,110 @@ class Generator:
         self.desc = list(desc)
         self.adm = admissible
         self.out: dict[Symbol, Candidate] = {}
-        self.recent = {}
-        for d, s in ctx.recent_entities():
-            for sub in s.walk():
-                if sub not in self.recent or d < self.recent[sub]:
-                    self.recent[sub] = d
+        # The context's roles, computed once per context (shared: never modified here).
+        info = self._ctx_info = wf.context_info(ctx)
+        self.recent: dict[Symbol, int] = info.recent
         #: Entities named in any phrase of the last sentences, by distance: "the same bin", "that one".
-        self.named: dict[Symbol, int] = {}
-        for d, s in ctx.recent_named():
-            if s not in self.named or d < self.named[s]:
-                self.named[s] = d
-        last = ctx.instructions[-1].symbol if ctx.instructions else None
-        self.last_object = _first_arg(last, "object") if last is not None else None
-        self.last_region = _first_arg(last, "region") if last is not None else None
-        self.last_kind = _innermost_action(last).kind if last is not None and _innermost_action(last) else None
+        self.named: dict[Symbol, int] = info.named
+        self.last_object = info.last_object
+        self.last_region = info.last_region
+        self.last_kind = info.last_kind
         # Roles in the most recent sentence that carried instructions: what "it" and "that bin" pick up.
-        last_sentence = ctx.last_goal_sentence()
-        self.ctx_objects: set[Symbol] = set()
-        self.ctx_regions: set[Symbol] = set()
-        self.ctx_held: set[Symbol] = set()
-        for ins in ctx.instructions:
-            if ins.sentence != last_sentence:
-                continue
-            for act in _actions_in(ins.symbol):
-                obj, reg = act.get("object"), act.get("region")
-                if isinstance(obj, Symbol):
-                    self.ctx_objects.add(obj)
-                    if act.kind == "pick":
-                        self.ctx_held.add(obj)
-                if isinstance(reg, Symbol):
-                    self.ctx_regions.add(reg)
-                    if isinstance(reg.get("ref"), Symbol):
-                        self.ctx_regions.add(reg["ref"])
+        self.ctx_objects: set[Symbol] = info.ctx_objects
+        self.ctx_regions: set[Symbol] = info.ctx_regions
+        self.ctx_held: set[Symbol] = info.ctx_held
 
     # -------------------------------------------------------------- bookkeeping
     def add(self, sym: Symbol, feats: Iterable[str], sources: dict[str, Source] | None = None) -> Candidate:
-        c = self.out.get(sym)
+        out = self.out
+        c = out.get(sym)
         if c is None:
-            c = self.out[sym] = Candidate(sym, set(self.plex.base_features(sym, self.world)))
+            plex = self.plex
+            base = plex._base.get(sym) if plex._base_world is self.world else None
+            if base is None:
+                base = plex.base_features(sym, self.world)
+            c = out[sym] = _new_candidate(Candidate)
+            c.symbol = sym
+            c.feats = f = set(base)
+            f.update(feats)
+            c.sources = dict(sources) if sources else {}
+            return c
         c.feats.update(feats)
         if sources:
             c.sources.update(sources)
         return c
 
     def of_group(self, *groups: str, max_depth: int = 99) -> list[Source]:
-        return [s for s in self.desc if s.symbol.group in groups and s.depth <= max_depth]
+        """The descendants' sources of these groups (a new list; the filtering is kept for this generator)."""
+        memo = self.__dict__.setdefault("_group_memo", {})
+        key = (groups, max_depth)
+        out = memo.get(key)
+        if out is None:
+            out = memo[key] = [s for s in self.desc if s.symbol.group in groups and s.depth <= max_depth]
+        return list(out)
 
     # -------------------------------------------------------------- entity features
     def object_features(self, sym: Symbol) -> list[str]:
         oid = sym.id
-        feats = list(self.wf.object_feats.get(oid, ()))
-        d = self.recent.get(sym)
-        if d is not None:
-            feats.append(f"c:d{min(d, 3)}")
-        dn = self.named.get(sym)
-        if dn is not None:
-            feats.append(f"c:n{min(dn, 2)}")
-            if d is None:
-                feats.append("c:n_only")  # named in a phrase, not in an instruction
-        if sym in self.ctx_objects:
-            feats.append("c:obj1")
-            if len(self.ctx_objects) == 1:
-                feats.append("c:only_obj1")
-        elif any(s.group == SET and _set_member(self.world, oid, s) for s in self.ctx_objects
-                 if self.world.get(oid).is_cube):
-            feats.append("c:in_set1")
-        if sym in self.ctx_held:
-            feats.append("c:held1")
-        if sym in self.ctx_regions:
-            feats.append("c:tgt1")
-        o_ = self.world.get(oid)
-        if o_.is_cube and self.ptype == "NP":
-            same_c = self.wf.cubes_of_colour(o_.color)
+        wf = self.wf
+        # The world's facts and the context's roles do not depend on the phrase: kept per context.
+        first, d, o_ = self._ctx_info.object_part(wf, sym, oid)
+        feats = list(first)
+        is_cube = o_.type == "cube"
+        if is_cube and self.ptype == "NP" and self.siblings:
+            same_c = wf.cubes_of_colour(o_.color)
             for sib in self.siblings:  # "the green cube [on the left]" with the PP under the verb
-                if sib.symbol.group in (RELATION, REGION) and not (
-                        isinstance(sib.symbol.get("ref"), Symbol) and sib.symbol["ref"] == sym):
-                    tag = "" if sib.symbol.group == RELATION else "_region"
-                    okc = satisfies(self.world, oid, sib.symbol, same_c)
-                    feats.append(f"a:sib_{'sat' if okc else 'uns'}{tag}:{sib.symbol.kind}")
+                ssym = sib.symbol
+                group = ssym.group
+                if group in (RELATION, REGION) and not (
+                        isinstance(ssym.get("ref"), Symbol) and ssym["ref"] == sym):
+                    tag = "" if group == RELATION else "_region"
+                    okc = wf.satisfies(oid, ssym, same_c)
+                    feats.append(f"a:sib_{'sat' if okc else 'uns'}{tag}:{ssym.kind}")
+        s0 = False
         for loc in self.local:  # mentioned earlier in this sentence: "pick up the blue one and hold it"
-            if sym in set(loc.symbol.walk()):
+            if sym in self._walked(loc.symbol):
                 feats.append("c:s0")
+                s0 = True
                 if loc.symbol.kind == "sense":
                     feats.append("c:s0_trigger")
                 break
-        if d is None and "c:s0" not in feats:
-            o = self.world.get(oid)
-            if any(isinstance(s, Symbol) and s.kind == "object" and dd == 1 and s.id in self.world
-                   and self.world.get(s.id).type == o.type and s.id != oid
-                   and self.world.get(s.id).color == o.color for s, dd in self.recent.items()):
-                feats.append("c:other1")
-            elif any(isinstance(s, Symbol) and s.kind == "object" and dd == 1 and s.id in self.world
-                     and self.world.get(s.id).type == o.type for s, dd in self.recent.items()):
-                feats.append("c:other1_t")
-        if self.world.get(oid).is_cube and not self.world.get(oid).arrives_at_ms:
-            colour = self.world.get(oid).color
-            same_c = self.wf.cubes_of_colour(colour)
+        if d is None and not s0:
+            feats += self._ctx_info.other(self.world, sym, o_)
+        if is_cube and not o_.arrives_at_ms:
+            same_c = wf.cubes_of_colour(o_.color)
         else:
             same_c = None
         for s in self.desc:
-            if s.symbol == sym:
+            ssym = s.symbol
+            if ssym == sym:
                 feats.append(f"a:eq_d{min(s.depth, 2)}")
                 feats.append(f"a:eq_{s.ptype}")
-            elif s.symbol.group in (RELATION, REGION):
-                ref = s.symbol.get("ref")
+                continue
+            group = ssym.group
+            if group in (RELATION, REGION):
+                ref = ssym.get("ref")
                 if isinstance(ref, Symbol) and ref == sym:
-                    feats.append(f"a:isref:{s.symbol.kind}")
+                    feats.append(f"a:isref:{ssym.kind}")
                     continue
                 if s.depth > 2:
                     continue
-                o = self.world.get(oid)
-                among_t = self.wf.present_of_type(o.type)
-                ok = satisfies(self.world, oid, s.symbol, among_t)
-                feats.append(f"a:{'sat' if ok else 'uns'}:{s.symbol.kind}")
+                ok = wf.satisfies(oid, ssym, wf.present_of_type(o_.type))
+                feats.append(f"a:{'sat' if ok else 'uns'}:{ssym.kind}")
                 if same_c is not None and len(same_c) > 1:
-                    okc = satisfies(self.world, oid, s.symbol, same_c)
-                    feats.append(f"a:{'satc' if okc else 'unsc'}:{s.symbol.kind}")
-            elif s.symbol.group == OBJECT and s.symbol.kind == "object" and s.depth <= 2:
+                    okc = wf.satisfies(oid, ssym, same_c)
+                    feats.append(f"a:{'satc' if okc else 'unsc'}:{ssym.kind}")
+            elif group == OBJECT and ssym.kind == "object" and s.depth <= 2:
                 feats.append("a:other_obj_below")
         return feats
+
+    def _walked(self, sym: Symbol) -> set[Symbol]:
+        """``set(sym.walk())``, kept per symbol for this generator."""
+        memo = self.__dict__.setdefault("_walk_memo", {})
+        out = memo.get(sym)
+        if out is None:
+            out = memo[sym] = set(sym.walk())
+        return out
 
     def set_features(self, sym: Symbol) -> list[str]:
         feats = []
@@ -456,7 +713,7 @@ class Generator:
         if d is not None:
             feats.append(f"c:set_d{min(d, 3)}")
         for loc in self.local:
-            if sym in set(loc.symbol.walk()):
+            if sym in self._walked(loc.symbol):
                 feats.append("c:s0_set")
                 if loc.symbol.kind == "sense":
                     feats.append("c:s0_trigger")
@@ -508,55 +765,55 @@ class Generator:
 
     def entities(self, only_desc: bool = False) -> None:
         wf = self.wf
-        objs = [Symbol.obj(i) for i in self.world.ids] if not only_desc else \
+        adm = self.adm
+        add = self.add
+        objs = wf.object_symbols if not only_desc else \
             [s.symbol for s in self.of_group(OBJECT) if s.symbol.kind == "object"]
         for sym in objs:
-            if self.adm is not None and not self.adm.allows_object(self.world, sym.id):
+            if adm is not None and not adm.allows_object(self.world, sym.id):
                 continue
-            self.add(sym, self.object_features(sym))
+            add(sym, self.object_features(sym))
         if only_desc:
             return
-        self.add(Symbol("table"), [])
-        for m in wf.space.missing:
-            if self.adm is not None and not self.adm.allows_colour(m.get("colour")):
+        add(_TABLE_SYMBOL, ())
+        for m, colour, feats in wf.missing_entries:
+            if adm is not None and not adm.allows_colour(colour):
                 continue
-            self.add(m, [f"oc={m.get('colour')}" if m.get("colour") else "oc=none", f"ot={m.get('type')}"])
-        for a in wf.space.arms:
-            self.add(a, [f"arm={a.get('arm')}"])
-        bases = [Symbol.make("all", type="cube")] + [Symbol.make("all", colour=c) for c in self.world.colours]
+            add(m, feats)
+        for a, feats in wf.arm_entries:
+            add(a, feats)
         rels = [s for s in self.of_group(RELATION, REGION, max_depth=2)]
         excs = [s for s in self.desc if s.symbol.group in (OBJECT, SET) and s.depth <= 2
                 and s.symbol.kind not in ("table", "missing")]
         sib_rels = [x for x in self.siblings if x.symbol.group in (RELATION, REGION)]
         sib_objs = [x for x in self.siblings if x.symbol.group in (OBJECT, SET) and x.symbol.kind != "table"]
-        for base in bases:
-            if self.adm is not None and not self.adm.allows_colour(base.get("colour")):
+        for base, colour, rest, rest_feats in wf.set_bases:
+            if adm is not None and not adm.allows_colour(colour):
                 continue
-            self.add(base, self.set_features(base))
+            add(base, self.set_features(base))
             for x in sib_rels:  # "everything [on the right]" with the PP under the verb
                 sym = base.replace(rel=x.symbol)
-                self.add(sym, self.set_features(sym) + ["set:rel_sibling", f"set:sib_first={x.first}"])
+                add(sym, self.set_features(sym) + ["set:rel_sibling", f"set:sib_first={x.first}"])
             for x in sib_objs:  # "everything [except the blue block]"
                 if x.symbol != base:
                     sym = base.replace(except_=x.symbol)
-                    self.add(sym, self.set_features(sym) + ["set:exc_sibling", f"set:sib_first={x.first}"])
+                    add(sym, self.set_features(sym) + ["set:exc_sibling", f"set:sib_first={x.first}"])
             for r in rels:
                 sym = base.replace(rel=r.symbol)
-                self.add(sym, self.set_features(sym), {"rel": r})
+                add(sym, self.set_features(sym), {"rel": r})
             for e in excs:
                 if e.symbol == base:
                     continue
                 sym = base.replace(except_=e.symbol)
-                self.add(sym, self.set_features(sym), {"except": e})
-            rest = Symbol("rest", base.args)
-            self.add(rest, ["k=rest"] + [f"oc={base.get('colour')}"] * bool(base.get("colour")))
+                add(sym, self.set_features(sym), {"except": e})
+            add(rest, rest_feats)
         for sym, d in self.recent.items():  # earlier groups: "them"
             if sym.group == SET and sym not in self.out:
-                self.add(sym, self.set_features(sym))
+                add(sym, self.set_features(sym))
         for loc in self.local:  # groups said earlier in this sentence ("if you see a red cube, ... it")
             for sub in loc.symbol.walk():
                 if sub.group == SET and sub not in self.out:
-                    self.add(sub, self.set_features(sub))
+                    add(sub, self.set_features(sub))
 
     def relations(self, atoms_only: bool = False) -> None:
         for r in _ATOM_SYMBOLS:
@@ -571,22 +828,23 @@ class Generator:
                     continue
                 if self.adm is not None and not self.adm.allows_kind(r):
                     continue
-                sym = Symbol(r, (("ref", s.symbol),))
+                sym = self.wf.ref_relation(r, s.symbol)
                 self.add(sym, [f"r:ref_d{min(s.depth, 2)}", f"r:ref_{self.world.get(s.symbol.id).type}"],
                          {"ref": s})
 
     def regions(self) -> None:
-        self.add(region_sym("on", TABLE), ["r:table"])
+        wf = self.wf
+        self.add(wf.region("on", TABLE), ["r:table"])
         for s in self.of_group(OBJECT):
             sym = s.symbol
             if sym.kind == "table":
-                self.add(region_sym("on", TABLE), [f"r:ref_d{min(s.depth, 2)}", "r:ref_table"], {"ref": s})
+                self.add(wf.region("on", TABLE), [f"r:ref_d{min(s.depth, 2)}", "r:ref_table"], {"ref": s})
                 continue
             if sym.kind != "object":
                 continue
             o = self.world.get(sym.id)
             kind = "in" if o.is_bin else "on"
-            self.add(region_sym(kind, o.id), [f"r:ref_d{min(s.depth, 2)}", f"r:ref_{o.type}"], {"ref": s})
+            self.add(wf.region(kind, o.id), [f"r:ref_d{min(s.depth, 2)}", f"r:ref_{o.type}"], {"ref": s})
         for s in self.of_group(ARM):
             self.add(s.symbol, [f"arm={s.symbol.get('arm')}", "a:arm_desc"], {"lift": s})
 
@@ -596,14 +854,14 @@ class Generator:
             self.add(sym, ["marker:desc"] if m in kinds else ())
 
     def discourse(self) -> None:
-        self.add(Symbol("cancel"), ["ctx:has_instr" if self.ctx.instructions else "ctx:no_instr"])
+        self.add(_CANCEL_SYMBOL, ["ctx:has_instr" if self.ctx.instructions else "ctx:no_instr"])
         if not self.ctx.instructions:
             return
         objs = [s for s in self.desc if s.symbol.group in (OBJECT, SET) and s.symbol.kind not in ("table",)]
         regs = self.of_group(REGION)
         for o in objs:  # "I meant the right bin": a destination named by its object alone
             if o.symbol.kind == "object" and self.world.get(o.symbol.id).is_bin:
-                regs.append(Source(region_sym("in", o.symbol.id), o.phrase, o.depth, o.ptype, "implicit", o.span))
+                regs.append(Source(self.wf.region("in", o.symbol.id), o.phrase, o.depth, o.ptype, "implicit", o.span))
         arms = self.of_group(ARM)
         opts_o = [None] + objs[:3]
         opts_r = [None] + regs[:3]
@@ -611,8 +869,8 @@ class Generator:
         for o, r, a in itertools.product(opts_o, opts_r, opts_a):
             if o is None and r is None and a is None:
                 continue
-            sym = Symbol.make("correct", object=o.symbol if o else None, region=r.symbol if r else None,
-                              arm=a.symbol.get("arm") if a else None)
+            sym = self.wf.action("correct", o.symbol if o else None, r.symbol if r else None,
+                                 a.symbol.get("arm") if a else None)
             feats = ["cor:obj" if o else ("cor:omit_obj" if len(opts_o) > 1 else "cor:no_obj"),
                      "cor:reg" if r else ("cor:omit_reg" if len(opts_r) > 1 else "cor:no_reg"),
                      "cor:arm" if a else ("cor:omit_arm" if len(opts_a) > 1 else "cor:no_arm")]
@@ -622,8 +880,8 @@ class Generator:
             if r is not None and self.last_region is not None and r.symbol == self.last_region:
                 feats.append("cor:same_reg")
             if o is not None and r is not None:
-                feats += self._inner_feats(Symbol.make("place", object=o.symbol, region=r.symbol,
-                                                       arm=a.symbol.get("arm") if a else None))
+                feats += self._inner_feats(self.wf.action("place", o.symbol, r.symbol,
+                                                          a.symbol.get("arm") if a else None))
             self.add(sym, feats, {k: v for k, v in (("object", o), ("region", r), ("arm", a)) if v})
 
     # -------------------------------------------------------------- instructions
@@ -644,9 +902,10 @@ class Generator:
         regs = self.of_group(REGION)[:4]
         regs += self.alternative_regions(regs)
         if not any(r.symbol.kind == "on" and r.symbol["ref"].kind == "table" for r in regs):
-            regs.append(Source(region_sym("on", TABLE), "implicit", 9, "IMPLICIT", "implicit", (-1, -1)))
+            regs.append(Source(self.wf.region("on", TABLE), "implicit", 9, "IMPLICIT", "implicit", (-1, -1)))
         arms = [s for s in self.of_group(ARM)][:2]
         made: list[Candidate] = []
+        wf = self.wf
         for kind in _ACTIONS:
             if self.adm is not None and not self.adm.allows_kind(kind):
                 continue
@@ -662,8 +921,7 @@ class Generator:
                         continue
                     if r is not None and isinstance(r.symbol.get("ref"), Symbol) and r.symbol["ref"] == o.symbol:
                         continue
-                    sym = Symbol.make(kind, object=o.symbol, region=r.symbol if r else None,
-                                      arm=a.symbol.get("arm") if a else None)
+                    sym = wf.action(kind, o.symbol, r.symbol if r else None, a.symbol.get("arm") if a else None)
                     made.append(self.add(sym, self.action_features(kind, o, r, a, objs, regs, arms),
                                          {k: v for k, v in (("object", o), ("region", r), ("arm", a)) if v}))
         return made
@@ -733,85 +991,116 @@ class Generator:
             me = self.world.get(ref.id)
             for c in self.wf.cube_objs:
                 if c.id != me.id and c.color == me.color:
-                    out.append(replace(r, symbol=region_sym("on", c.id), alt=True))
+                    out.append(replace(r, symbol=self.wf.region("on", c.id), alt=True))
         return out
 
     def action_features(self, kind, o: Source, r: Source | None, a: Source | None, objs, regs, arms) -> list[str]:
-        f = [f"act:o_{o.symbol.group}", f"act:o_d{min(o.depth, 2)}", f"act:o_{o.ptype}",
-             f"act:{kind}:o_{o.symbol.group}", f"act:o_dep_{o.dep}"]
+        """The composition evidence of ``kind(object=o, region=r, arm=a)``. What does not depend on the kind and
+        the arm is kept per (o, r) for this generator (``actions`` asks for every kind and arm)."""
+        memo = self.__dict__.setdefault("_action_memo", {})
+        key = (id(o), id(r), id(objs), id(regs))
+        hit = memo.get(key)
+        if hit is None or hit[0] is not o or hit[1] is not r or hit[2] is not objs or hit[3] is not regs:
+            hit = memo[key] = (o, r, objs, regs) + self._action_or(o, r, objs, regs)
+        f = list(hit[4])
+        f.append(f"act:{kind}:o_{hit[5]}")
+        r_kind = hit[6]
+        if r_kind is not None:
+            f.append(f"act:{kind}:r_{r_kind}")
+            if hit[7]:
+                f.append(f"act:{kind}:r_bin")
+        elif hit[7]:
+            f.append(f"act:{kind}:r_unused")
+        if a is not None:
+            f.append(f"act:arm_d{min(a.depth, 3)}")
+            f.append(f"act:{kind}:arm")
+        elif arms:
+            f.append("act:arm_unused")
+        return f
+
+    def _action_or(self, o: Source, r: Source | None, objs, regs) -> tuple:
+        """For :meth:`action_features`: the features of (o, r) that do not depend on the kind and the arm, the
+        object's group, the region's kind (None without a region) and whether the kind-specific ``r_bin``
+        (with a region) or ``r_unused`` (without) feature holds."""
+        world = self.world
+        osym = o.symbol
+        f = list(self._action_o(o, objs))
+        if osym.kind == "object" and osym.id in world and world.get(osym.id).is_cube:
+            f += self.agreement("o", osym.id, o.span, r.span if r is not None and r.phrase != "implicit" else None)
+        if r is not None and r.phrase != "implicit":
+            ref = r.symbol.get("ref")
+            if isinstance(ref, Symbol) and ref.kind == "object" and world.get(ref.id).is_cube:
+                f += self.agreement("r", ref.id, r.span, None)
+            if r.alt:
+                f.append("act:r_alt")
+        if r is None:
+            return tuple(f), osym.group, None, any(x.phrase != "implicit" for x in regs)
+        ref = r.symbol.get("ref")
+        f += [f"act:r_{r.symbol.kind}", f"act:r_d{min(r.depth, 2)}"]
+        r_bin = ref is not None and ref.kind == "object" and world.get(ref.id).is_bin
+        if r.phrase == "implicit":
+            f.append("act:r_implicit_table")
+            return tuple(f), osym.group, r.symbol.kind, r_bin
+        if r.first:
+            f.append(f"act:r_first={r.first}")
+        if r.path:
+            f.append(f"act:r_path={r.path}")
+        if o.span[0] <= r.span[0] and r.span[1] <= o.span[1] and o.phrase not in ("own", "ctx"):
+            f.append("act:r_inside_o")  # "the cube in the left bin": a description, not a destination
+        if o.span[1] <= r.span[0]:
+            f.append("act:o_before_r")
+            between = [x for x in objs if x is not o and o.span[1] <= x.span[0] and x.span[1] <= r.span[0]
+                       and x.symbol.kind != "table"]
+            if not between:
+                f.append("act:o_adjacent_r")
+        else:
+            f.append("act:o_after_r")
+        closer = [x for x in objs if x is not o and x.span[1] <= r.span[0] and x.span[0] > o.span[1]]
+        if closer:
+            f.append("act:other_obj_closer_to_r")
+        return tuple(f), osym.group, r.symbol.kind, r_bin
+
+    def _action_o(self, o: Source, objs) -> tuple[str, ...]:
+        """For :meth:`action_features`: the object's features, whatever the kind, region and arm (kept per
+        object for this generator)."""
+        memo = self.__dict__.setdefault("_action_o_memo", {})
+        key = (id(o), id(objs))
+        hit = memo.get(key)
+        if hit is not None and hit[0] is o and hit[1] is objs:
+            return hit[2]
+        osym = o.symbol
+        f = [f"act:o_{osym.group}", f"act:o_d{min(o.depth, 2)}", f"act:o_{o.ptype}", f"act:o_dep_{o.dep}"]
         if o.path:
             f.append(f"act:o_path={o.path}")
         if o.pronoun:
             f.append("act:o_pronoun")
         if self._pronoun_below and not o.pronoun:
             f.append("act:antecedent_for_pronoun")  # the object comes from elsewhere while "it" stands here
-        if o.phrase == "own" and o.symbol.kind == "object":
-            f += [f"own:{x}" for x in self.wf.object_feats[o.symbol.id] if x.startswith(("oc=", "ot="))]
-            f += [f"own:{x}" for prop in (f"oc={self.world.get(o.symbol.id).color}",)
+        if o.phrase == "own" and osym.kind == "object":
+            f += [f"own:{x}" for x in self.wf.object_feats[osym.id] if x.startswith(("oc=", "ot="))]
+            f += [f"own:{x}" for prop in (f"oc={self.world.get(osym.id).color}",)
                   for x in self.plex.features(prop)]
         elif o.phrase == "own":
-            f += [f"own:{x}" for prop in lexical_properties(o.symbol) for x in self.plex.features(prop)]
+            f += [f"own:{x}" for prop in lexical_properties(osym) for x in self.plex.features(prop)]
         if o.alt:
             f.append("act:o_alt")
-        if o.symbol.kind == "object" and o.symbol.id in self.world and self.world.get(o.symbol.id).is_cube:
-            f += self.agreement("o", o.symbol.id, o.span, r.span if r is not None and r.phrase != "implicit" else None)
-        if r is not None and r.phrase != "implicit":
-            ref = r.symbol.get("ref")
-            if isinstance(ref, Symbol) and ref.kind == "object" and self.world.get(ref.id).is_cube:
-                f += self.agreement("r", ref.id, r.span, None)
-            if r.alt:
-                f.append("act:r_alt")
-        if o.symbol in self._relation_refs:
+        if osym in self._relation_refs:
             f.append("act:o_is_relref")
-        if o.symbol.kind == "object" and o.symbol.id in self.world:
-            f += [f"act:o_{x}" for x in self.wf.object_feats[o.symbol.id] if x.startswith("sp:") and
-                  x in ("sp:on_table", "sp:in_bin", "sp:on_cube", "sp:held", "sp:has_above", "sp:arriving")]
-        if r is not None:
-            ref = r.symbol.get("ref")
-            f += [f"act:r_{r.symbol.kind}", f"act:r_d{min(r.depth, 2)}", f"act:{kind}:r_{r.symbol.kind}"]
-            if r.phrase == "implicit":
-                f.append("act:r_implicit_table")
-                r = None
-            else:
-                if r.first:
-                    f.append(f"act:r_first={r.first}")
-                if r.path:
-                    f.append(f"act:r_path={r.path}")
-            if ref is not None and ref.kind == "object" and self.world.get(ref.id).is_bin:
-                f.append(f"act:{kind}:r_bin")
-        if r is not None:
-            if o.span[0] <= r.span[0] and r.span[1] <= o.span[1] and o.phrase not in ("own", "ctx"):
-                f.append("act:r_inside_o")  # "the cube in the left bin": a description, not a destination
-            if o.span[1] <= r.span[0]:
-                f.append("act:o_before_r")
-                between = [x for x in objs if x is not o and o.span[1] <= x.span[0] and x.span[1] <= r.span[0]
-                           and x.symbol.kind != "table"]
-                if not between:
-                    f.append("act:o_adjacent_r")
-            else:
-                f.append("act:o_after_r")
-            closer = [x for x in objs if x is not o and x.span[1] <= r.span[0] and x.span[0] > o.span[1]]
-            if closer:
-                f.append("act:other_obj_closer_to_r")
-        elif any(x.phrase != "implicit" for x in regs) and not any(
-                x == "act:r_implicit_table" for x in f):
-            f.append(f"act:{kind}:r_unused")
-        used_rel = o.symbol.get("rel") if o.symbol.group == SET else None
-        if o.symbol.group == SET:
+        if osym.kind == "object" and osym.id in self.world:
+            f += self.wf.act_object_feats[osym.id]
+        if osym.group == SET:
+            used_rel = osym.get("rel")
             for x in self.desc:  # a relation said next to the verb but not used by this reading
                 if x.depth == 1 and x.symbol.group == RELATION and x.symbol != used_rel:
                     f.append("act:set_rel_unused")
                     break
-        if a is not None:
-            f.append(f"act:arm_d{min(a.depth, 3)}")
-            f.append(f"act:{kind}:arm")
-        elif arms:
-            f.append("act:arm_unused")
         if len(objs) > 1:
             f.append("act:several_objs")
         if o.phrase == "ctx":
             f.append("act:o_ctx")
-        return f
+        out = tuple(f)
+        memo[key] = (o, objs, out)
+        return out
 
     @cached_property
     def _pronoun_below(self) -> bool:
@@ -890,15 +1179,15 @@ class Generator:
                     feats.append(f"wrap:{w}_sense")
                     if any(s.symbol.get("object") == sym.get("object") for s in senses):
                         feats.append("wrap:sense_same_obj")
-                self.add(Symbol(w, (("rule", sym),)), base + feats)
+                self.add(self.wf.wrapped(w, sym), base + feats)
             for st in states:
                 self.add(Symbol("until", (("rule", sym), ("state", st.symbol))),
                          base + ["until:plain", f"until:{how}"])
-        for pattern, feats in self.never_patterns():
+        for pattern, feats, never in self._never_patterns():
             base = self._inner_feats(pattern)
-            self.add(Symbol("never", (("rule", pattern),)), base + feats)
+            self.add(never, base + feats)
             for st in states:
-                self.add(Symbol("until", (("rule", Symbol("never", (("rule", pattern),))), ("state", st.symbol))),
+                self.add(Symbol("until", (("rule", never), ("state", st.symbol))),
                          base + ["until:never"] + feats)
         # sequences between own actions and lifted instructions (conjoined VPs, before/after clauses)
         firsts = [(c.symbol, "own", None) for c in own] + [(s.symbol, "lift", s) for s in lifted]
@@ -931,37 +1220,56 @@ class Generator:
         c = self.out.get(sym)
         if c is None:
             return []
-        return [f for f in c.feats if f.startswith("act:")]
+        # Kept while the candidate's features are unchanged (they only ever grow: same size, same set).
+        memo = self.__dict__.setdefault("_inner_memo", {})
+        feats = c.feats
+        hit = memo.get(sym)
+        if hit is not None and hit[0] is feats and hit[1] == len(feats):
+            return list(hit[2])
+        out = [f for f in feats if f.startswith("act:")]
+        memo[sym] = (feats, len(feats), tuple(out))
+        return out
 
     def never_patterns(self) -> list[tuple[Symbol, list[str]]]:
         """Safety patterns from the phrase's parts: never pick X, never put X (in R), never use an arm."""
-        out: list[tuple[Symbol, list[str]]] = []
-        objs = [s for s in self.desc if s.symbol.group in (OBJECT, SET) and s.symbol.kind not in ("table",)
-                and (s.symbol.kind != "object" or self.world.get(s.symbol.id).is_cube)][:4]
-        regs = self.of_group(REGION)[:3]
+        return [(p, list(f)) for p, f, _ in self._never_patterns()]
+
+    def _never_patterns(self) -> list[tuple[Symbol, list[str], Symbol]]:
+        """The safety patterns with their ``never`` symbols, from :meth:`WorldFeatures.never_patterns` (shared:
+        callers must not modify them)."""
+        world = self.world
+        objs = tuple(s.symbol for s in self.desc if s.symbol.group in (OBJECT, SET) and s.symbol.kind not in ("table",)
+                     and (s.symbol.kind != "object" or world.get(s.symbol.id).is_cube))[:4]
+        regs = [s.symbol for s in self.of_group(REGION)[:3]]
         for s in self.desc:  # "the right bin stays empty": the bin named alone
-            if s.symbol.kind == "object" and self.world.get(s.symbol.id).is_bin:
-                regs.append(Source(region_sym("in", s.symbol.id), s.phrase, s.depth, s.ptype, "implicit", s.span))
-        for o in objs:
-            out.append((Symbol.make("pick", object=o.symbol), ["nev:pick", f"nev:o_{o.symbol.group}"]))
-            out.append((Symbol.make("place", object=o.symbol), ["nev:place_o", f"nev:o_{o.symbol.group}"]))
-            for r in regs:
-                if isinstance(r.symbol.get("ref"), Symbol) and r.symbol["ref"] == o.symbol:
-                    continue
-                out.append((Symbol.make("place", object=o.symbol, region=r.symbol),
-                            ["nev:place_or", f"nev:r_{r.symbol.kind}", f"nev:o_{o.symbol.group}"]))
-            out.append((Symbol.make("place", object=o.symbol, region=region_sym("on", TABLE)),
-                        ["nev:place_table"]))
+            if s.symbol.kind == "object" and world.get(s.symbol.id).is_bin:
+                regs.append(self.wf.region("in", s.symbol.id))
+        arms = tuple(a.symbol for a in self.of_group(ARM))
+        return self.wf.never_patterns(objs, tuple(regs), arms)
+
+
+def _never_patterns(objs: Sequence[Symbol], regs: Sequence[Symbol], arms: Sequence[Symbol]) -> list[tuple[Symbol, list[str]]]:
+    """:meth:`Generator.never_patterns` from the symbols of the phrase's objects, regions and arms."""
+    out: list[tuple[Symbol, list[str]]] = []
+    for o in objs:
+        out.append((Symbol.make("pick", object=o), ["nev:pick", f"nev:o_{o.group}"]))
+        out.append((Symbol.make("place", object=o), ["nev:place_o", f"nev:o_{o.group}"]))
         for r in regs:
-            out.append((Symbol.make("place", region=r.symbol), ["nev:place_r", f"nev:r_{r.symbol.kind}"]))
-        arms = self.of_group(ARM)
-        for a in arms:
-            out.append((a.symbol, ["nev:arm"]))
-            other = "right" if a.symbol.get("arm") == "left" else "left"
-            out.append((arm_sym(other), ["nev:other_arm"]))  # "use only your left hand"
-            for o in objs:  # "don't touch the blue ones with your left hand"
-                out.append((Symbol.make("pick", object=o.symbol, arm=a.symbol.get("arm")), ["nev:pick_arm"]))
-        return out
+            if isinstance(r.get("ref"), Symbol) and r["ref"] == o:
+                continue
+            out.append((Symbol.make("place", object=o, region=r),
+                        ["nev:place_or", f"nev:r_{r.kind}", f"nev:o_{o.group}"]))
+        out.append((Symbol.make("place", object=o, region=region_sym("on", TABLE)),
+                    ["nev:place_table"]))
+    for r in regs:
+        out.append((Symbol.make("place", region=r), ["nev:place_r", f"nev:r_{r.kind}"]))
+    for a in arms:
+        out.append((a, ["nev:arm"]))
+        other = "right" if a.get("arm") == "left" else "left"
+        out.append((arm_sym(other), ["nev:other_arm"]))  # "use only your left hand"
+        for o in objs:  # "don't touch the blue ones with your left hand"
+            out.append((Symbol.make("pick", object=o, arm=a.get("arm")), ["nev:pick_arm"]))
+    return out
 
 
 def _support(c: Candidate) -> int:
