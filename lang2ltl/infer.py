@@ -194,8 +194,11 @@ class Grounder:
         t0 = time.perf_counter()
         evals0 = self.factor_evaluations
         # "rigth", "ur", "pls" are read as "right", "your", "please", and the sentence is parsed again with
-        # them (same text and spans): the result's phrases are those of the repaired parse.
+        # them (same text and spans): the result's phrases are those of the repaired parse. That second
+        # parse is parsing: it is added to the sentence's parse_ms and left out of ground_ms.
+        said_parse_ms = sent.parse_ms
         sent = self.speller.fix(sent)
+        reparse_ms = sent.parse_ms - said_parse_ms
         views = phrase_views(sent, self.lexicon, first)
         two_pass = needs_local(sent)
         # What both passes share: each phrase's scores, lexicon and first-pass admissible set, and, when
@@ -213,7 +216,7 @@ class Grounder:
         phrases = best.groundings()
         probs = {pid: dict(pp) for pid, pp in best.probs}
         return SentenceResult(sent, phrases[sent.root.id], phrases, probs, best.logp,
-                              self.factor_evaluations - evals0, (time.perf_counter() - t0) * 1000)
+                              self.factor_evaluations - evals0, (time.perf_counter() - t0) * 1000 - reparse_ms)
 
     def _search(self, sent: Sentence, world: World, ctx: Context, first: bool, extra_sources: Sequence[Source],
                 local: dict[str, list[Source]] | None, shared: "_Shared | None" = None) -> dict[str, list[Hyp]]:

@@ -336,6 +336,7 @@ def test_shorthand_is_written_out_and_parsed_again_with_the_original_spans(parse
     pp = next(p for p in fixed.phrases if p.type == "PP")
     assert text[pp.span[0]:pp.span[1]] == "on ur left"
     assert fixed.text == sent.text == text[fixed.span[0]:fixed.span[1]]
+    assert fixed.parse_ms > sent.parse_ms      # the second parse counts as parsing
     assert all(text[p.span[0]:p.span[1]].strip() == text[p.span[0]:p.span[1]] for p in fixed.phrases)
 
 
