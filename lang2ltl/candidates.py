@@ -28,7 +28,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from .discourse import Context
+from .discourse import Context, innermost_action
 from .lexicon import Lexicon
 from .spatial import satisfies
 from .symbols import (ACTION, ARM, OBJECT, REGION, RELATION, SET, TEMPORAL, Symbol, SymbolSpace, arm as arm_sym,
@@ -341,7 +341,7 @@ class _ContextInfo:
         last = ctx.instructions[-1].symbol if ctx.instructions else None
         self.last_object = _first_arg(last, "object") if last is not None else None
         self.last_region = _first_arg(last, "region") if last is not None else None
-        self.last_kind = _innermost_action(last).kind if last is not None and _innermost_action(last) else None
+        self.last_kind = innermost_action(last).kind if last is not None and innermost_action(last) else None
         last_sentence = ctx.last_goal_sentence()
         self.ctx_objects: set[Symbol] = set()
         self.ctx_regions: set[Symbol] = set()
@@ -886,10 +886,7 @@ class Generator:
 
     # -------------------------------------------------------------- instructions
     def actions(self) -> list[Candidate]:
-        objs = [s for s in self.desc if s.symbol.group in (OBJECT, SET)
-                and s.symbol.kind not in ("table",) and (s.symbol.kind != "object"
-                                                         or self.world.get(s.symbol.id).is_cube)]
-        objs = objs[:6]
+        objs = self._movable[:6]
         if not objs and self.is_root and self.ptype != "VP":
             # A verbless command ("red in left bin"): the root's own words describe the object.
             own = [Symbol.obj(c.id) for c in self.wf.cube_objs]
@@ -1113,6 +1110,13 @@ class Generator:
         return {x.symbol["ref"] for x in self.desc
                 if x.symbol.group == RELATION and isinstance(x.symbol.get("ref"), Symbol)}
 
+    @cached_property
+    def _movable(self) -> list[Source]:
+        """The sources that are things an arm can move: cubes and sets of cubes (not the table or a bin)."""
+        world = self.world
+        return [s for s in self.desc if s.symbol.group in (OBJECT, SET) and s.symbol.kind != "table"
+                and (s.symbol.kind != "object" or world.get(s.symbol.id).is_cube)]
+
     def same_as_before(self) -> list[Candidate]:
         """"Do the same for the blue ones", "same for blue cubes, but the right bin", "keep doing that for
         the others": the previous sentence's instructions with this sentence's objects and regions in
@@ -1123,12 +1127,11 @@ class Generator:
         prev = [ins.symbol for ins in self.ctx.instructions if ins.sentence == last][-2:]
         if not prev:
             return []
-        objs = [x for x in self.desc if x.symbol.group in (OBJECT, SET) and x.depth <= 2 and x.symbol.kind != "table"
-                and (x.symbol.kind != "object" or self.world.get(x.symbol.id).is_cube)][:3]
+        objs = [x for x in self._movable if x.depth <= 2][:3]
         regs = self.of_group(REGION, max_depth=3)[:2]
         bare: list[Candidate] = []
         for sym in prev:
-            inner = _innermost_action(sym)
+            inner = innermost_action(sym)
             if inner is None or inner.group != ACTION or sym.kind == "sequence":
                 continue
             for o, r in [(o, None) for o in objs] + [(None, r) for r in regs] + list(itertools.product(objs, regs)):
@@ -1238,8 +1241,7 @@ class Generator:
         """The safety patterns with their ``never`` symbols, from :meth:`WorldFeatures.never_patterns` (shared:
         callers must not modify them)."""
         world = self.world
-        objs = tuple(s.symbol for s in self.desc if s.symbol.group in (OBJECT, SET) and s.symbol.kind not in ("table",)
-                     and (s.symbol.kind != "object" or world.get(s.symbol.id).is_cube))[:4]
+        objs = tuple(s.symbol for s in self._movable[:4])
         regs = [s.symbol for s in self.of_group(REGION)[:3]]
         for s in self.desc:  # "the right bin stays empty": the bin named alone
             if s.symbol.kind == "object" and world.get(s.symbol.id).is_bin:
@@ -1310,16 +1312,6 @@ def _rewrapped(sym: Symbol, action: Symbol) -> Symbol:
     if isinstance(rule, Symbol):
         return sym.replace(rule=_rewrapped(rule, action))
     return sym
-
-
-def _innermost_action(sym: Symbol | None) -> Symbol | None:
-    if sym is None:
-        return None
-    if sym.kind == "sequence":
-        return _innermost_action(sym.get("then"))
-    if sym.kind in ("never", "whenever", "repeat", "until"):
-        return _innermost_action(sym.get("rule"))
-    return sym if sym.group == ACTION else None
 
 
 # --------------------------------------------------------------------------- HDCG pruning

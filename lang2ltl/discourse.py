@@ -157,13 +157,21 @@ def instruction_order(sym: Symbol) -> tuple:
     return (uses_rest, _KIND_ORDER.get(sym.kind, 10), str(sym))
 
 
+def innermost_action(sym: Symbol | None) -> Symbol | None:
+    """The action an instruction comes down to: a sequence's last step, a wrapper's rule."""
+    if sym is None:
+        return None
+    if sym.kind == "sequence":
+        return innermost_action(sym.get("then"))
+    if sym.kind in ("never", "whenever", "repeat", "until"):
+        return innermost_action(sym.get("rule"))
+    return sym if sym.group == ACTION else None
+
+
 def _first_object(sym: Symbol) -> Symbol | None:
     """The object of an instruction's (last) action."""
-    if sym.kind == "sequence":
-        return _first_object(sym["then"])
-    if sym.kind in ("never", "whenever", "repeat", "until"):
-        return _first_object(sym["rule"])
-    obj = sym.get("object") if sym.group == ACTION else None
+    action = innermost_action(sym)
+    obj = action.get("object") if action is not None else None
     return obj if isinstance(obj, Symbol) else None
 
 

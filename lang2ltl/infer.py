@@ -37,7 +37,7 @@ from .discourse import Context, advance
 from .features import PhraseView, phrase_views
 from .groundings import Groundings, PhraseGrounding, SentenceGroundings
 from .lexicon import Lexicon, load_lexicon
-from .model import Model, log_sigmoid
+from .model import Model, grouped_row_sums, log_sigmoid
 from .parse import Parse, Parser, Sentence
 from .symbols import Symbol
 from .world import World
@@ -434,33 +434,8 @@ def _ranked_logits(row: np.ndarray, rank_of: dict[str, int], cands: Sequence[Can
     summed row-wise (numpy sums a row of a 2-D gather exactly as the same 1-D slice)."""
     if not cands:
         return np.zeros(0)
-    get = rank_of.get
-    by_len: dict[int, tuple[list[int], list[int]]] = {}
-    for k, c in enumerate(cands):
-        rs = sorted(filter(None, map(get, c.feats)))  # unknown features map to None, none to rank 0
-        n = len(rs)
-        if n:
-            ks, flat = by_len.setdefault(n, ([], []))
-            ks.append(k)
-            flat.extend(rs)
-    out = np.zeros(len(cands))
-    if not by_len:
-        return out
-    # One gather for all groups; each group's (contiguous) block is then summed row-wise.
-    ks_all: list[int] = []
-    flat_all: list[int] = []
-    for ks, flat in by_len.values():
-        ks_all += ks
-        flat_all += flat
-    vals = row[flat_all]
-    parts = []
-    pos = 0
-    for n, (ks, _) in by_len.items():
-        end = pos + len(ks) * n
-        parts.append(np.add.reduce(vals[pos:end].reshape(len(ks), n), axis=1))
-        pos = end
-    out[ks_all] = parts[0] if len(parts) == 1 else np.concatenate(parts)
-    return out
+    get = rank_of.get  # unknown features map to None, none to rank 0
+    return grouped_row_sums(row, [sorted(filter(None, map(get, c.feats))) for c in cands])
 
 
 def _ranked_logits_memo(row: tuple[np.ndarray, list[float]], rank_of: dict[str, int], cands: Sequence[Candidate],

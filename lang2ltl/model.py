@@ -37,6 +37,34 @@ VERSION = 1
 COUNT_BUCKETS = 4
 
 
+def grouped_row_sums(row: np.ndarray, index_lists: Sequence[Sequence[int]]) -> np.ndarray:
+    """``[row[ix].sum() for ix in index_lists]``, bit-identical (each sum in list order), with one gather
+    and one numpy reduction per list length: numpy sums a row of a 2-D block exactly as the same 1-D slice."""
+    out = np.zeros(len(index_lists))
+    by_len: dict[int, tuple[list[int], list[int]]] = {}
+    for k, ix in enumerate(index_lists):
+        if ix:
+            ks, flat = by_len.setdefault(len(ix), ([], []))
+            ks.append(k)
+            flat.extend(ix)
+    if not by_len:
+        return out
+    ks_all: list[int] = []
+    flat_all: list[int] = []
+    for ks, flat in by_len.values():
+        ks_all += ks
+        flat_all += flat
+    vals = row[flat_all]
+    parts = []
+    pos = 0
+    for n, (ks, _) in by_len.items():
+        end = pos + len(ks) * n
+        parts.append(np.add.reduce(vals[pos:end].reshape(len(ks), n), axis=1))
+        pos = end
+    out[ks_all] = parts[0] if len(parts) == 1 else np.concatenate(parts)
+    return out
+
+
 @dataclass
 class Model:
     """Weights over (linguistic feature, symbol feature) pairs, plus the learned lexicon anchors."""
@@ -75,21 +103,7 @@ class Model:
         if not cand_feats:
             return np.zeros(0)
         get = self.sym.get
-        # Candidates are grouped by how many known features they have, and each group is summed row-wise:
-        # numpy sums a row of a 2-D gather exactly as it sums the same 1-D slice, so the logits are
-        # bit-identical to one ``vals[a:b].sum()`` per candidate, with one numpy call per length.
-        by_len: dict[int, tuple[list[int], list[int]]] = {}
-        for k, feats in enumerate(cand_feats):
-            ids = [i for i in map(get, feats) if i is not None]
-            n = len(ids)
-            if n:
-                ks, flat = by_len.setdefault(n, ([], []))
-                ks.append(k)
-                flat.extend(ids)
-        out = np.zeros(len(cand_feats))
-        for n, (ks, flat) in by_len.items():
-            out[ks] = np.add.reduce(row[np.asarray(flat, dtype=np.int64).reshape(len(ks), n)], axis=1)
-        return out
+        return grouped_row_sums(row, [[i for i in map(get, feats) if i is not None] for feats in cand_feats])
 
     def count_logprobs(self, ling_ids: np.ndarray) -> np.ndarray:
         """log pi(k | phrase) for k in 0, 1, 2, 3+ (uniform when there is no count model)."""
