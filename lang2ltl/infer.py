@@ -411,7 +411,7 @@ class Grounder:
                 if pid == r.sentence.root.id:
                     continue
                 p = r.sentence.phrase(pid)
-                for s in syms:
+                for s in sorted(syms, key=str):  # a set: its iteration order follows string hashing
                     if s.group in ("object", "set"):
                         entities.append(Source(s, pid, 3, p.type, "other", (-1, -1)))
         out = []

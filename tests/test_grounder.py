@@ -405,3 +405,17 @@ def test_flat_dcg_counts_the_work_of_both_its_passes(parser):
     for sent, r in zip(parse.sentences, results):
         alone = Grounder(model, 3, "dcg").ground_sentence(sent, WORLD, Context(), first=sent.index == 0)
         assert r.factor_evaluations > alone.factor_evaluations
+
+
+def test_flat_dcg_does_not_depend_on_string_hashing():
+    """Flat DCG hands every sentence the other sentences' entities; read from sets, their order (and with it
+    the search) followed Python's per-process string hashing. Two hash seeds must give the same groundings."""
+    code = ("import json; from corpora.format import load_corpus; from lang2ltl.default_model import default_grounder;"
+            "from lang2ltl.parse import Parser; g = default_grounder(None, 'dcg', None); p = Parser(); out = []\n"
+            "for e in [e for e in load_corpus(None) if e.id in ('sg-057', 'si-015', 'sb-030')]:\n"
+            "    _, rs = g.ground(p.parse(e.text, [s.span for s in e.sentences]), e.world())\n"
+            "    out.append([[sorted(map(str, r.root)), repr(r.logp), r.factor_evaluations] for r in rs])\n"
+            "print(json.dumps(out))")
+    runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                           env={**__import__("os").environ, "PYTHONHASHSEED": seed}).stdout for seed in ("1", "7")]
+    assert runs[0] == runs[1] and json.loads(runs[0])
