@@ -7,12 +7,14 @@ takes the union of contradictory groundings:
 
 * a sentence with instructions appends them and makes its entities the most recent;
 * ``cancel`` ("never mind") withdraws the instructions of the most recent
-  sentence that carried any, and empties the entity context;
+  sentence that carried any, and empties the entity context; what else the
+  cancelling sentence says ("never mind, leave it alone") then applies;
 * ``correct(object=..., region=..., arm=...)`` ("no wait, on the blue cube
-  instead", "I meant the right bin") replaces those parts of the most recent
-  instruction and keeps the rest (a corrected object or arm also reaches the other instructions of
-  that sentence about the same cube: "take it and put it in the bin"); the corrected instruction
-  becomes the context.
+  instead", "I meant the right bin") replaces those parts of the instruction it
+  is about (of the most recent sentence's, one it changes that shares the most
+  cubes with it, else the last) and keeps the rest (a corrected object or arm
+  also reaches the other instructions of that sentence about the same cube:
+  "take it and put it in the bin"); the corrected instruction becomes the context.
 
 The grounder uses the context for anaphora features; the compiler uses the
 final context's instructions. Both call :func:`advance`, so they agree.
@@ -22,7 +24,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from typing import Iterable, Sequence
 
-from .symbols import (ACTION, ARM, DISCOURSE_KINDS, INSTRUCTION_KINDS, MARKER_KINDS, OBJECT, REGION, SET,
+from .symbols import (ACTION, ARM, DISCOURSE, DISCOURSE_KINDS, INSTRUCTION_KINDS, MARKER_KINDS, OBJECT, REGION, SET,
                       Symbol)
 
 
@@ -110,32 +112,39 @@ def advance(ctx: Context, index: int, root: Iterable[Symbol], text: str = "",
     if "cancel" in kinds:
         last = ctx.last_goal_sentence()
         if last is None:
-            return replace(ctx, mentions=(), sentences_seen=seen, unresolved=ctx.unresolved + (index,), named=())
-        kept = tuple(i for i in ctx.instructions if i.sentence != last)
-        return Context(kept, (), ctx.cancelled + (last,), seen, ctx.unresolved, ())
+            ctx = replace(ctx, mentions=(), sentences_seen=seen, unresolved=ctx.unresolved + (index,), named=())
+        else:
+            kept = tuple(i for i in ctx.instructions if i.sentence != last)
+            ctx = Context(kept, (), ctx.cancelled + (last,), seen, ctx.unresolved, ())
+        rest = frozenset(s for s in root if s.kind != "cancel")
+        # "Never mind, leave it alone": what the cancelling sentence says next still counts.
+        return advance(ctx, index, rest, text, named) if rest else ctx
     corrections = [s for s in root if s.kind == "correct"]
     if corrections:
         if not ctx.instructions:
             return replace(ctx, sentences_seen=seen, unresolved=ctx.unresolved + (index,), named=said)
-        last = ctx.instructions[-1]
-        fixed = last.symbol
+        t = correction_target(ctx.instructions, corrections)
+        target = ctx.instructions[t]
+        fixed = target.symbol
         for c in sorted(corrections, key=str):
             fixed = apply_correction(fixed, c)
-        new_last = replace(last, symbol=fixed, corrected_by=last.corrected_by + (index,))
         # "Take the red one and put it in the bin. Oops, the front one": the pick of the same sentence
         # moves to the corrected cube too (and to the corrected arm), never to the corrected region.
-        old_obj = _first_object(last.symbol)
+        old_obj = _first_object(target.symbol)
         shared = [c.replace(region=None) for c in corrections if c.get("object") is not None or c.get("arm") is not None]
-        earlier = []
-        for ins in ctx.instructions[:-1]:
-            if shared and ins.sentence == last.sentence and old_obj is not None and _first_object(ins.symbol) == old_obj:
+        out = []
+        for k, ins in enumerate(ctx.instructions):
+            if k == t:
+                ins = replace(ins, symbol=fixed, corrected_by=ins.corrected_by + (index,))
+            elif shared and ins.sentence == target.sentence and old_obj is not None \
+                    and _first_object(ins.symbol) == old_obj:
                 sym = ins.symbol
                 for c in sorted(shared, key=str):
                     sym = apply_correction(sym, c)
                 ins = replace(ins, symbol=sym, corrected_by=ins.corrected_by + (index,))
-            earlier.append(ins)
+            out.append(ins)
         mentions = tuple((index, e) for e in entities([fixed]))
-        return Context(tuple(earlier) + (new_last,), mentions, ctx.cancelled, seen, ctx.unresolved, said)
+        return Context(tuple(out), mentions, ctx.cancelled, seen, ctx.unresolved, said)
     instructions = sorted((s for s in root if s.kind in INSTRUCTION_KINDS), key=instruction_order)
     markers = frozenset(s.kind for s in root if s.kind in MARKER_KINDS)
     if not instructions:
@@ -143,6 +152,36 @@ def advance(ctx: Context, index: int, root: Iterable[Symbol], text: str = "",
     new = tuple(Instruction(s, index, text, markers) for s in instructions)
     mentions = tuple((index, e) for e in entities(instructions))
     return Context(ctx.instructions + new, mentions, ctx.cancelled, seen, ctx.unresolved, said)
+
+
+def correction_target(instructions: Sequence[Instruction], corrections: Sequence[Symbol]) -> int:
+    """Which instruction a correction is about: of the most recent sentence's instructions, one it
+    changes, then the one sharing the most cubes with it ("Stack black on white and drop red in the
+    bin. No, the other way round: white on black" corrects the stack); else the last of them."""
+    def cubes(symbols: Sequence[Symbol]) -> set[Symbol]:
+        out = set()
+        for sym in symbols:
+            for sub in sym.walk():
+                obj = sub.get("object") if sub.group in (ACTION, DISCOURSE) else None
+                if isinstance(obj, Symbol):
+                    out.add(obj)
+                if sub.kind == "on" and isinstance(sub.get("ref"), Symbol):
+                    out.add(sub.get("ref"))
+        return out
+
+    last = instructions[-1].sentence
+    said = cubes(corrections)
+    best, best_k = (-1, -1), len(instructions) - 1
+    for k, ins in enumerate(instructions):
+        if ins.sentence != last:
+            continue
+        fixed = ins.symbol
+        for c in corrections:
+            fixed = apply_correction(fixed, c)
+        score = (int(fixed != ins.symbol), len(said & cubes([ins.symbol])))
+        if score >= best:
+            best, best_k = score, k
+    return best_k
 
 
 #: How instructions of one sentence are ordered: a root grounding is a set, so its order is canonical.

@@ -75,3 +75,30 @@ def test_an_object_correction_moves_the_pick_of_the_same_sentence_too():
     ctxs = run(_roots(["pick(r3)", "place(r3, in(left_bin))"], ["correct(region=in(right_bin))"]), ["", ""])
     assert sorted(str(i.symbol) for i in ctxs[-1].instructions) == [
         "pick(object=r3)", "place(object=r3, region=in(right_bin))"]
+
+
+def _final(roots):
+    return [str(i.symbol) for i in run(_roots(*roots))[-1].instructions]
+
+
+def test_a_correction_reaches_the_instruction_of_its_sentence_it_is_about():
+    # "Stack black on white and drop red in the bin. No, the other way round: white on black."
+    assert _final([["place(k1, on(w1))", "place(r1, in(bin))"], ["correct(object=w1, region=on(k1))"]]) == \
+        ["place(object=w1, region=on(k1))", "place(object=r1, region=in(bin))"]
+    # "Red in the left bin, blue in the right one. No, the blue goes in the left one too."
+    assert _final([["place(r1, in(left_bin))", "place(b1, in(right_bin))"], ["correct(object=b1, region=in(left_bin))"]]) \
+        == ["place(object=b1, region=in(left_bin))", "place(object=r1, region=in(left_bin))"]
+
+
+def test_a_correction_skips_an_instruction_it_would_not_change():
+    # "Never put red in the left bin, and put blue in the right bin. No wait, the left bin."
+    assert _final([["never(place(r1, in(left_bin)))", "place(b1, in(right_bin))"], ["correct(region=in(left_bin))"]]) == \
+        ["place(object=b1, region=in(left_bin))", "never(place(object=r1, region=in(left_bin)))"]
+
+
+def test_what_a_cancelling_sentence_says_next_still_applies():
+    # "Put the blue block on the table. Never mind, leave it alone. Pick up the green one."
+    ctxs = run(_roots(["place(b1, on(table))"], ["cancel", "never(pick(b1))"], ["pick(g1)"]))
+    final = ctxs[-1]
+    assert [str(i.symbol) for i in final.instructions] == ["never(pick(object=b1))", "pick(object=g1)"]
+    assert final.cancelled == (0,) and [i.sentence for i in final.instructions] == [1, 2]
