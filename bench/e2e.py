@@ -4,8 +4,8 @@
     .venv/bin/python bench/e2e.py --per-task 2 --out /tmp/b
 
 Entries: the first ``--per-task`` ids (sorted) of each task in ``corpora/splits/test.txt``,
-each on its corpus world, with the shipped model and spaCy's own sentence segmentation
-(as ``lang2ltl run`` sees a text). For every entry:
+each on its corpus world, with the shipped model and the parser's own sentence
+segmentation (the learned segmenter: ``lang2ltl run`` sees a text, not the corpus's sentences). For every entry:
 
 - **grounding success**: the model's groundings, compiled, synthesized and run by the
   symbolic executor, give the corpus's expected outcome (the whole final state,

@@ -1,12 +1,15 @@
 """Benchmark of the grounder: accuracy, learned-vs-rules evidence, speed and scaling (outside CI).
 
     .venv/bin/python bench/grounder.py                 # everything (about 30-40 minutes)
-    .venv/bin/python bench/grounder.py --only accuracy,speed      # sections: accuracy learned nonce speed scaling training
+    .venv/bin/python bench/grounder.py --only accuracy,speed      # sections: accuracy segmentation learned nonce speed scaling training
 
 Sections (each prints a table; all are saved to bench/results/grounder.{md,json}):
 
 - accuracy: the shipped model on the test split (per task), dev and the lexical holdout: sentence
-  exact match (corpus and spaCy segmentation), monologue exact match, final-state match, per phrase.
+  exact match (corpus, learned and spaCy segmentation), monologue exact match, final-state match
+  (corpus and learned segmentation), per phrase.
+- segmentation: the learned sentence segmenter against spaCy's boundaries (boundary precision, recall,
+  F1, monologues segmented exactly) and the final-state match each gives, on the test and dev splits.
 - learned: trained weights against all-zero weights; one retrained model per removed feature family
   (ablations); the nonce test (content words replaced consistently by invented words in train and test,
   retrained), which must stay within 5 points of the original.
@@ -82,15 +85,48 @@ def accuracy(entries, grounder) -> None:
                                lexical_words=sp["lexical_words"] if name == "lexical" else None)
         res[name] = rep.to_json()
         res[name].pop("errors", None)
-        rows.append([name, len(es), rep.sentences, pct(rep.sentence_accuracy), pct(rep.sentence_accuracy_spacy),
-                     pct(rep.monologue_accuracy), pct(rep.final_state_accuracy), pct(rep.phrase_accuracy),
+        rows.append([name, len(es), rep.sentences, pct(rep.sentence_accuracy), pct(rep.sentence_accuracy_segmented),
+                     pct(rep.sentence_accuracy_spacy), pct(rep.monologue_accuracy), pct(rep.final_state_accuracy),
+                     pct(rep.final_state_accuracy_segmented), pct(rep.phrase_accuracy),
                      ", ".join(f"{k} {pct(v)}" for k, v in rep.by_task.items())])
-    table(["split", "monologues", "sentences", "sentence exact", "sentence exact (spaCy segmentation)",
-           "monologue exact", "final state", "phrase", "by task"], rows)
+    table(["split", "monologues", "sentences", "sentence exact", "sentence exact (learned segmentation)",
+           "sentence exact (spaCy segmentation)", "monologue exact", "final state",
+           "final state (learned segmentation)", "phrase", "by task"], rows)
     MD.append("")
     MD.append("Per phenomenon (test split, sentence exact match): " + ", ".join(
         f"{k} {pct(v['accuracy'])} (n={v['sentences']})" for k, v in res["test"]["phenomena"].items()))
     OUT["accuracy"] = res
+
+
+# --------------------------------------------------------------------------- segmentation
+def segmentation(entries) -> None:
+    """The learned segmenter against spaCy's sentence boundaries, and what each does to outcomes."""
+    from lang2ltl.evaluate import _self_segmented
+    from lang2ltl.parse import SPACY
+    from lang2ltl.segment import boundary_scores
+    section("Sentence segmentation: learned segmenter against spaCy")
+    learned_p = Parser()
+    spacy_p = Parser(learned_p.nlp, SPACY)
+    grounder = Grounder(load_model())
+    rows, res = [], {}
+    for name in ("test", "dev"):
+        es = split_entries(entries, name)
+        gold = [[tuple(s.span) for s in e.sentences] for e in es]
+        for label, p in (("spaCy", spacy_p), ("learned", learned_p)):
+            b = boundary_scores([p._segment(e.text) for e in es], gold)
+            fs = sum(_self_segmented(grounder, p, e, e.world(), [True] * len(e.sentences), True)[1] for e in es)
+            res[f"{name}/{label}"] = {**b, "final_state": fs / len(es)}
+            rows.append([name + (" (in training)" if name == "dev" else ""), label, len(es), pct(b["precision"]),
+                         pct(b["recall"]), f"{b['f1']:.3f}", pct(b["exact"]), pct(fs / len(es))])
+    table(["split", "segmentation", "monologues", "boundary precision", "boundary recall", "boundary F1",
+           "monologues segmented exactly", "final state (shipped model)"], rows)
+    t = res["test/learned"], res["test/spaCy"]
+    MD.append("")
+    MD.append(f"Test split, learned / spaCy: boundary F1 {t[0]['f1']:.3f} / {t[1]['f1']:.3f}, exact segmentation "
+              f"{pct(t[0]['exact'])} / {pct(t[1]['exact'])}, final state {pct(t[0]['final_state'])} / "
+              f"{pct(t[1]['final_state'])}. The segmenter is learned from the corpus's own sentence boundaries "
+              "on the shipped model's training entries (lang2ltl/segment.py).")
+    OUT["segmentation"] = res
 
 
 # --------------------------------------------------------------------------- learned vs rules
@@ -345,7 +381,7 @@ def training_time(entries) -> None:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--only", default="accuracy,learned,nonce,speed,scaling,training")
+    ap.add_argument("--only", default="accuracy,segmentation,learned,nonce,speed,scaling,training")
     ap.add_argument("--quick", action="store_true", help="three ablations only")
     ap.add_argument("--out", default=str(ROOT / "bench" / "results"))
     ap.add_argument("--merge", action="store_true",
@@ -356,6 +392,7 @@ def main(argv=None) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     steps = {"accuracy": lambda: accuracy(entries, Grounder(load_model())),
+             "segmentation": lambda: segmentation(entries),
              "learned": lambda: learned(entries, args.quick), "nonce": lambda: nonce(entries),
              "speed": lambda: speed(entries), "scaling": lambda: scaling(entries),
              "training": lambda: training_time(entries)}

@@ -2,12 +2,14 @@
 
 * **Sentence exact match**: every root grounding of the sentence is right
   (the predicted root symbol set equals the annotated one), with the corpus's
-  segmentation; also with spaCy's own, where a gold sentence counts only if one
-  predicted sentence covers it alone.
+  segmentation; also with the parser's own (the learned segmenter) and with
+  spaCy's, where a gold sentence counts only if one predicted sentence covers it
+  alone.
 * **Monologue exact match**: every sentence of the monologue is right.
 * **Final-state match**: the predicted groundings, compiled, synthesized and run
   by the symbolic executor, give the expected outcome (the final state, the
-  conflicting sentences, or the missing object).
+  conflicting sentences, or the missing object); also when the text is
+  segmented by the parser itself, as ``lang2ltl plan`` and ``run`` do.
 * **Per phrase**: aligned phrases whose symbol set is right.
 * **Per phenomenon**: sentence exact match among the sentences that show it.
 * **Time**: grounding and parse milliseconds per sentence (median, p95).
@@ -21,7 +23,7 @@ from typing import Any, Callable, Sequence
 
 from .errors import Lang2LtlError
 from .infer import Grounder
-from .parse import Parser
+from .parse import SPACY, Parser
 from .symbols import parse_symbol
 from .task import MissingObject
 
@@ -30,6 +32,8 @@ from .task import MissingObject
 class EvalReport:
     sentence_accuracy: float = 0.0
     sentence_accuracy_spacy: float = 0.0
+    sentence_accuracy_segmented: float = 0.0
+    final_state_accuracy_segmented: float = 0.0
     monologue_accuracy: float = 0.0
     final_state_accuracy: float = 0.0
     phrase_accuracy: float = 0.0
@@ -55,8 +59,10 @@ def _pct(values: Sequence[float], q: float) -> float:
     return v[min(len(v) - 1, int(round(q * (len(v) - 1))))]
 
 
-def outcome_matches(entry, world, roots, texts) -> bool:
-    """Whether predicted root groundings produce the entry's expected outcome."""
+def outcome_matches(entry, world, roots, texts, gold_index: Sequence[Sequence[int]] | None = None) -> bool:
+    """Whether predicted root groundings produce the entry's expected outcome. ``gold_index`` maps
+    each predicted sentence to the gold sentences it covers, when the text was segmented
+    differently from the corpus (the conflicting sentences are compared as gold indices)."""
     from .pipeline import evaluate as run_pipeline
     exp = entry.expected
     try:
@@ -68,7 +74,11 @@ def outcome_matches(entry, world, roots, texts) -> bool:
     if exp.missing_object is not None:
         return False
     if exp.unrealizable is not None:
-        return out.realizable is False and sorted(out.core) == sorted(exp.unrealizable)
+        if out.realizable is not False:
+            return False
+        if gold_index is None:
+            return sorted(out.core) == sorted(exp.unrealizable)
+        return {g for i in out.core for g in gold_index[i]} == set(exp.unrealizable)
     if not out.realizable or out.run is None:
         return False
     got = out.run.final_state
@@ -89,7 +99,8 @@ def evaluate_entries(grounder: Grounder, entries: Sequence, parser: Parser | Non
     held = {w.lower() for w in lexical_words} if lexical_words else None
     sent_ok = mono_ok = fs_ok = 0
     ph_ok = ph_n = 0
-    spacy_ok = 0
+    spacy_ok = own_ok = own_fs = 0
+    spacy_parser = Parser(parser.nlp, SPACY)
     ground_ms, parse_ms = [], []
     phen: dict[str, list[int]] = defaultdict(list)
     task_ok: dict[str, list[int]] = defaultdict(list)
@@ -128,13 +139,18 @@ def evaluate_entries(grounder: Grounder, entries: Sequence, parser: Parser | Non
             texts = [e.sentence_text(i) for i in range(len(e.sentences))]
             fs_ok += outcome_matches(e, world, [r.root for r in results], texts)
         if spacy_segmentation:
-            spacy_ok += _spacy_segmented(grounder, parser, e, world, counted)
+            spacy_ok += _self_segmented(grounder, spacy_parser, e, world, counted, False)[0]
+            ok, fs = _self_segmented(grounder, parser, e, world, counted, outcomes)
+            own_ok += ok
+            own_fs += fs
         rep.monologues += 1
         if progress is not None:
             progress()
     n = max(1, rep.sentences)
     rep.sentence_accuracy = sent_ok / n
     rep.sentence_accuracy_spacy = spacy_ok / n if spacy_segmentation else 0.0
+    rep.sentence_accuracy_segmented = own_ok / n if spacy_segmentation else 0.0
+    rep.final_state_accuracy_segmented = own_fs / max(1, rep.monologues) if spacy_segmentation and outcomes else 0.0
     rep.monologue_accuracy = mono_ok / max(1, rep.monologues)
     rep.final_state_accuracy = fs_ok / max(1, rep.monologues) if outcomes else 0.0
     rep.phrase_accuracy = ph_ok / max(1, ph_n)
@@ -146,9 +162,11 @@ def evaluate_entries(grounder: Grounder, entries: Sequence, parser: Parser | Non
     return rep
 
 
-def _spacy_segmented(grounder: Grounder, parser: Parser, entry, world, counted: Sequence[bool]) -> int:
-    """Sentences right when spaCy segments the text itself (a gold sentence must map to one predicted one);
-    only the gold sentences marked in ``counted`` are scored, as for the corpus segmentation."""
+def _self_segmented(grounder: Grounder, parser: Parser, entry, world, counted: Sequence[bool],
+                    outcomes: bool) -> tuple[int, bool]:
+    """Sentences right when ``parser`` segments the text itself (a gold sentence must map to one
+    predicted one; only the gold sentences marked in ``counted`` are scored), and whether the
+    outcome is right (with ``outcomes``)."""
     parse = parser.parse(entry.text)
     _, results = grounder.ground(parse, world)
     ok = 0
@@ -161,7 +179,12 @@ def _spacy_segmented(grounder: Grounder, parser: Parser, entry, world, counted: 
                  and (r.sentence.span[1] - r.sentence.span[0]) <= (a1 - a0) + 2]
         if len(match) == 1 and match[0].root == gold_root:
             ok += 1
-    return ok
+    if not outcomes:
+        return ok, False
+    gold_index = [[g for g, ann in enumerate(entry.sentences)
+                   if ann.span[0] < r.sentence.span[1] and r.sentence.span[0] < ann.span[1]] for r in results]
+    fs = outcome_matches(entry, world, [r.root for r in results], [s.text for s in parse.sentences], gold_index)
+    return ok, fs
 
 
 def fold_evaluation(entries: Sequence, folds: int, beam: int | None = None, mode: str = "hmdcg",

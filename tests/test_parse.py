@@ -59,7 +59,8 @@ def test_imperative_gets_verb_root_with_argument_phrases(parser):
 
 
 def test_run_on_keeps_both_verbs(parser):
-    sent = parser.parse("grab the red cube then put it on the blue one").sentences[0]
+    text = "grab the red cube then put it on the blue one"
+    sent = parser.parse(text, [(0, len(text))]).sentences[0]  # as one sentence, whatever the segmenter says
     vps = [p for p in sent.phrases if p.type == "VP"]
     assert len(vps) == 2
     assert any(sent.tokens[p.head].lemma == "put" for p in vps)

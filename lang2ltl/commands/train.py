@@ -1,4 +1,4 @@
-"""``lang2ltl train``: fit the grounding model on annotated corpora (L-BFGS, scipy)."""
+"""``lang2ltl train``: fit the grounding model (and the sentence segmenter) on annotated corpora (L-BFGS, scipy)."""
 from __future__ import annotations
 
 import json
@@ -15,10 +15,13 @@ def add_arguments(p) -> None:
     p.add_argument("--l2", type=float, default=None, help="L2 regularization weight")
     p.add_argument("--max-iter", type=int, default=None, help="L-BFGS iterations per round (default 60)")
     p.add_argument("--rounds", type=int, default=2, choices=(1, 2), help="training rounds (2: on predicted children)")
+    p.add_argument("--segmenter-out", help="also learn the sentence segmenter from the same entries and write it "
+                   "here (--default rebuilds the shipped one)")
 
 
 def run(args) -> int:
     from lang2ltl.default_model import DEFAULT_MODEL_PATH, training_entries
+    from lang2ltl.segment import DEFAULT_SEGMENTER_PATH
     from lang2ltl.train import L2, MAX_ITER, train
 
     if args.default:
@@ -45,5 +48,12 @@ def run(args) -> int:
     Path(out).parent.mkdir(parents=True, exist_ok=True)
     model.save(out)
     meta = {k: v for k, v in model.meta.items() if k != "entries"}
+    seg_out = args.segmenter_out or (str(DEFAULT_SEGMENTER_PATH) if args.default else None)
+    if seg_out:
+        from lang2ltl.parse import load_pipeline
+        from lang2ltl.segment import train_segmenter
+        Path(seg_out).parent.mkdir(parents=True, exist_ok=True)
+        train_segmenter(entries, load_pipeline()).save(seg_out)
+        meta["segmenter"] = seg_out
     print(json.dumps({"model": out, "entries": len(entries), **meta}, indent=2))
     return 0
