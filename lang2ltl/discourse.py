@@ -11,8 +11,9 @@ takes the union of contradictory groundings:
   cancelling sentence says ("never mind, leave it alone") then applies;
 * ``correct(object=..., region=..., arm=...)`` ("no wait, on the blue cube
   instead", "I meant the right bin") replaces those parts of the instruction it
-  is about (of the most recent sentence's, one it changes that shares the most
-  cubes with it, else the last) and keeps the rest (a corrected object or arm
+  is about (one it changes, from the most recent sentence that has one, sharing
+  the most cubes with it; a correction that changes nothing is recorded as
+  unresolved) and keeps the rest (a corrected object or arm
   also reaches the other instructions of that sentence about the same cube:
   "take it and put it in the bin"); the corrected instruction becomes the context.
 
@@ -124,6 +125,8 @@ def advance(ctx: Context, index: int, root: Iterable[Symbol], text: str = "",
         if not ctx.instructions:
             return replace(ctx, sentences_seen=seen, unresolved=ctx.unresolved + (index,), named=said)
         t = correction_target(ctx.instructions, corrections)
+        if t is None:
+            return replace(ctx, sentences_seen=seen, unresolved=ctx.unresolved + (index,), named=said)
         target = ctx.instructions[t]
         fixed = target.symbol
         for c in sorted(corrections, key=str):
@@ -154,10 +157,12 @@ def advance(ctx: Context, index: int, root: Iterable[Symbol], text: str = "",
     return Context(ctx.instructions + new, mentions, ctx.cancelled, seen, ctx.unresolved, said)
 
 
-def correction_target(instructions: Sequence[Instruction], corrections: Sequence[Symbol]) -> int:
-    """Which instruction a correction is about: of the most recent sentence's instructions, one it
-    changes, then the one sharing the most cubes with it ("Stack black on white and drop red in the
-    bin. No, the other way round: white on black" corrects the stack); else the last of them."""
+def correction_target(instructions: Sequence[Instruction], corrections: Sequence[Symbol]) -> int | None:
+    """Which instruction a correction is about: one it changes (a ``never`` rule keeps its kind of
+    action: "leave the others alone" does not become "never put them on the blue one"), from the most recent
+    sentence that has one, sharing the most cubes with the correction there ("Stack black on white
+    and drop red in the bin. No, the other way round: white on black" corrects the stack), the
+    later on ties. None when the correction changes nothing said so far."""
     def cubes(symbols: Sequence[Symbol]) -> set[Symbol]:
         out = set()
         for sym in symbols:
@@ -169,31 +174,40 @@ def correction_target(instructions: Sequence[Instruction], corrections: Sequence
                     out.add(sub.get("ref"))
         return out
 
-    last = instructions[-1].sentence
     said = cubes(corrections)
-    best, best_k = (-1, -1), len(instructions) - 1
-    for k, ins in enumerate(instructions):
-        if ins.sentence != last:
-            continue
-        fixed = ins.symbol
-        for c in corrections:
-            fixed = apply_correction(fixed, c)
-        score = (int(fixed != ins.symbol), len(said & cubes([ins.symbol])))
-        if score >= best:
-            best, best_k = score, k
-    return best_k
+    for sentence in sorted({i.sentence for i in instructions}, reverse=True):
+        best, best_k = -1, None
+        for k, ins in enumerate(instructions):
+            if ins.sentence != sentence:
+                continue
+            fixed = ins.symbol
+            for c in corrections:
+                fixed = apply_correction(fixed, c)
+            if fixed == ins.symbol or (ins.symbol.kind == "never" and
+                                       innermost_action(ins.symbol).kind != innermost_action(fixed).kind):
+                continue
+            overlap = len(said & cubes([ins.symbol]))
+            if overlap >= best:
+                best, best_k = overlap, k
+        if best_k is not None:
+            return best_k
+    return None
 
 
 #: How instructions of one sentence are ordered: a root grounding is a set, so its order is canonical.
-#: Picks come before placements ("pick it up and put it in the bin"); instructions over "the rest" come
-#: after the ones that name cubes, so "the rest" means what the others left.
-_KIND_ORDER = {"pick": 0, "place": 1, "stack": 2, "unstack": 3, "sort": 4, "sequence": 5, "whenever": 6,
+#: Taking towers apart comes first ("unstack it and put the blue one on the orange one"), then picks
+#: before placements ("pick it up and put it in the bin"), and placements on the table before the others; instructions over "the rest" come after the ones that name cubes, so "the
+#: rest" means what the others left.
+_KIND_ORDER = {"unstack": 0, "pick": 1, "place": 2, "stack": 3, "sort": 4, "sequence": 5, "whenever": 6,
                "repeat": 7, "until": 8, "never": 9}
 
 
 def instruction_order(sym: Symbol) -> tuple:
     uses_rest = any(s.kind == "rest" for s in sym.walk())
-    return (uses_rest, _KIND_ORDER.get(sym.kind, 10), str(sym))
+    # "Take it off and put it on the other red one": setting a cube down on the table comes before
+    # moving it anywhere else, the only order in which both goals mean something.
+    to_table = sym.kind == "place" and str(sym.get("region")) == "on(table)"
+    return (uses_rest, _KIND_ORDER.get(sym.kind, 10), not to_table, str(sym))
 
 
 def innermost_action(sym: Symbol | None) -> Symbol | None:

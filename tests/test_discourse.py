@@ -102,3 +102,21 @@ def test_what_a_cancelling_sentence_says_next_still_applies():
     final = ctxs[-1]
     assert [str(i.symbol) for i in final.instructions] == ["never(pick(object=b1))", "pick(object=g1)"]
     assert final.cancelled == (0,) and [i.sentence for i in final.instructions] == [1, 2]
+
+
+def test_a_correction_that_fits_no_recent_instruction_reaches_an_earlier_one_or_none():
+    # "Put the red one in the left bin. Leave the others alone. Sorry, I meant the right bin."
+    assert _final([["place(r1, in(left_bin))"], ["never(pick(rest(type=cube)))"], ["correct(region=in(right_bin))"]]) \
+        == ["place(object=r1, region=in(right_bin))", "never(pick(object=rest(type=cube)))"]
+    # "Leave the blue one alone. I meant on the green one": nothing to correct, recorded as unresolved.
+    ctxs = run(_roots(["never(pick(b1))"], ["correct(region=on(g1))"]))
+    assert [str(i.symbol) for i in ctxs[-1].instructions] == ["never(pick(object=b1))"]
+    assert ctxs[-1].unresolved == (1,)
+    # "Pick up the red cube. I meant put it in the bin": a pick gains the destination.
+    assert _final([["pick(r1)"], ["correct(region=in(bin))"]]) == ["place(object=r1, region=in(bin))"]
+
+
+def test_taking_a_cube_off_comes_before_putting_it_elsewhere_in_one_sentence():
+    # "Take it off and put it on the other red one."
+    assert _final([["place(r2, on(r1))", "place(r2, on(table))"]]) == \
+        ["place(object=r2, region=on(table))", "place(object=r2, region=on(r1))"]
