@@ -3,7 +3,8 @@
 A factor scores a (phrase, candidate) pair as the sum of weights over the
 cross product of the phrase's linguistic features (here) and the candidate's
 symbol-side features (:mod:`lang2ltl.candidates`). Linguistic features are
-word, lemma and POS of the phrase's own tokens, its head, its type and
+word, lemma and POS of the phrase's own tokens (and whether one is a superlative
+or comparative), its head, its type and
 dependency label, its children's types, the words of small children (``then``,
 ``don't``, ``up``) and the marker word of subordinate clauses, plus the
 WordNet supersense of content words, which carries meaning to words never
@@ -39,6 +40,9 @@ class PhraseView:
     def content_words(self) -> tuple[str, ...]:
         return tuple(dict.fromkeys(w for w in self.lemmas + self.words if w not in STOP))
 
+
+#: Superlative and comparative tags: "nearest" lemmatizes to "near", but it means "closest".
+_DEGREE = {"JJS": "deg=sup", "RBS": "deg=sup", "JJR": "deg=cmp", "RBR": "deg=cmp"}
 
 #: Prepositions that introduce a destination or an arm ("in the bin", "onto r1", "with your left hand").
 _ROLE_ADP = frozenset({"in", "into", "on", "onto", "to", "with", "inside", "atop"})
@@ -77,6 +81,8 @@ def phrase_views(sent: Sentence, lexicon: Lexicon | None, first_sentence: bool) 
             feats.append(f"w={t.lower}")
             feats.append(f"l={t.lemma}")
             feats.append(f"p={t.pos}")
+            if t.tag in _DEGREE:
+                feats.append(_DEGREE[t.tag])
             if lexicon is not None and t.pos in ("NOUN", "VERB", "ADJ", "ADV", "PROPN"):
                 ss = lexicon.supersense(t.lemma, t.pos)
                 if ss:

@@ -12,6 +12,9 @@ from typing import Iterable, Sequence
 from .symbols import Symbol
 from .world import TABLE, World
 
+#: How far apart sideways (m) cubes must be to make a row with a middle one: half a cube.
+ROW_GAP = 0.02
+
 
 def satisfies(world: World, obj_id: str, rel: Symbol, among: Sequence[str] | None = None) -> bool:
     """Whether ``obj_id`` satisfies relation or region ``rel``.
@@ -34,7 +37,11 @@ def satisfies(world: World, obj_id: str, rel: Symbol, among: Sequence[str] | Non
         centre = sum(world.get(a).position[0] for a in among) / max(1, len(among)) if among else 0.0
         return x > centre + 0.01 if kind == "front" else x < centre - 0.01
     if kind == "middle":
-        return f.middle(among) == obj_id
+        if o.is_cube and f.below(obj_id) is not None and f.above(obj_id) is not None:
+            return True  # the middle of a stack: a cube under one and on one
+        # the middle one from left to right, when the row is clearly a row (half a cube apart)
+        ys = sorted(world.get(a).position[1] for a in among)
+        return f.middle(among) == obj_id and all(b - a >= ROW_GAP for a, b in zip(ys, ys[1:]))
     if kind in ("leftmost", "rightmost"):
         return f.extreme(among, "left" if kind == "leftmost" else "right") == obj_id
     if kind == "top":

@@ -111,3 +111,20 @@ def test_final_state_problems():
     assert final_state_problems(world, {"r1": "left_bin", "b1": "held:left", "g1": "lost"}) == []
     assert final_state_problems(world, {"zz": "table", "r1": "nowhere"}) == [
         "'zz' is not a cube of the world", "'r1': unknown support 'nowhere'"]
+
+
+def test_middle_is_the_middle_of_a_row_or_of_a_stack():
+    from lang2ltl.spatial import satisfies
+    from lang2ltl.symbols import parse_symbol
+    middle = parse_symbol("middle")
+    world = parse_world({"objects": [
+        {"id": "r1", "type": "cube", "color": "red", "position": [0.0, 0.20, 0.02]},
+        {"id": "b1", "type": "cube", "color": "blue", "position": [0.0, 0.20, 0.06], "on": "r1"},
+        {"id": "g1", "type": "cube", "color": "green", "position": [0.0, 0.20, 0.10], "on": "b1"},
+        {"id": "y1", "type": "cube", "color": "yellow", "position": [0.0, -0.10, 0.02]},
+        {"id": "y2", "type": "cube", "color": "yellow", "position": [0.0, -0.15, 0.02]},
+        {"id": "y3", "type": "cube", "color": "yellow", "position": [0.0, -0.20, 0.02]}]})
+    assert satisfies(world, "b1", middle, ["r1", "b1", "g1"])       # "the one in the middle of the stack"
+    assert not satisfies(world, "g1", middle, ["r1", "b1", "g1"])
+    assert satisfies(world, "y2", middle, ["y1", "y2", "y3"])       # "the middle yellow one"
+    assert not satisfies(world, "y1", middle, ["y1", "y2", "y3"])
