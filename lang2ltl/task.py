@@ -245,6 +245,8 @@ class _Builder:
             for c in objs:
                 out.append(self._goal("hold", c, None, arm, ins, released_by))
         elif k == "place":
+            if sym.get("region") is None:  # only a rule can leave the destination open ("never let go of it")
+                raise BadInstruction(f"'{sym}' does not say where to put the cube")
             target = self.target_of(sym["region"])
             if target in objs:
                 raise BadInstruction(f"cannot put '{target}' on itself")

@@ -263,6 +263,20 @@ def test_shipped_model_clears_the_regression_floor(grounder):
     assert rep0.sentence_accuracy < rep.sentence_accuracy - 0.2
 
 
+def test_every_predicted_root_grounding_is_a_well_formed_symbol(grounder, parser):
+    """What the grounder composes ("same for X" after "don't let go of it") must be a symbol the
+    inventory accepts, so the compiler never meets a placement without a destination."""
+    from corpora.format import load_corpus
+    from corpora.splits import load_splits
+    ids = set(load_splits()["test"]) | set(load_splits()["dev"])
+    for e in [e for e in load_corpus() if e.id in ids]:
+        world = e.world()
+        _, results = grounder.ground(parser.parse(e.text, [s.span for s in e.sentences]), world)
+        for r in results:
+            for sym in r.root:
+                assert parse_symbol(str(sym), world) == sym, (e.id, str(sym))
+
+
 def test_lexical_holdout_scores_only_sentences_with_held_out_words_in_both_segmentations(grounder):
     import re
     from corpora.format import load_corpus

@@ -151,3 +151,13 @@ def test_rest_leaves_out_cubes_a_rule_leaves_alone_for_good():
     assert [g.cube for g in t.goals] == ["r2"]
     t = task(SORT, ["never(pick(object=r1, arm=right))"], ["place(rest(colour=red), in(left_bin))"])
     assert sorted(g.cube for g in t.goals) == ["r1", "r2"]
+
+
+def test_a_placement_without_destination_is_bad_input_outside_a_rule():
+    from lang2ltl.symbols import Symbol
+    # parse_symbol refuses it; a symbol built in code must still fail cleanly, not with a KeyError
+    open_place = Symbol("whenever", (("rule", Symbol("place", (("object", parse_symbol("r1")),))),))
+    with pytest.raises(BadInstruction, match="does not say where"):
+        build_task(SORT, run([frozenset([open_place])], ["when it comes, it goes"])[-1].instructions)
+    t = task(SORT, ["never(place(object=r1))"])   # "don't let go of it" is fine
+    assert t.rules and not t.goals
