@@ -354,7 +354,7 @@ class _Compiler:
                 self.sys_vars.append(Variable(self.mem[g.id]))
         self.cond: dict[str, str] = {}
         for c in self.task.conditions:
-            self.cond[c.id] = self.name(f"m_{c.id}_{c.cube}")
+            self.cond[c.id] = self.name(f"m_{c.id}_{'_'.join(c.cubes)}")
             self.sys_vars.append(Variable(self.cond[c.id]))
         return RobotModel(tuple(cubes), tuple(arms), self.arrived, arrivals, tuple(self.mem.items()),
                           self.max_losses, tuple((g.id, g.label) for g in self.task.goals))
@@ -593,8 +593,8 @@ class _Compiler:
                 self.add("sys_trans", Iff(m_n, disj([m, reach])), f"{g.label} (remember {g.describe(self.world)})")
         for c in self.task.conditions:
             m, m_n = boolvar(self.cond[c.id]), boolvar(self.cond[c.id], True)
-            self.add("sys_trans", Iff(m_n, disj([m, self.at(c.cube, c.target, True)])),
-                     f"{c.label} (remember {c.cube} reaching {c.target})")
+            self.add("sys_trans", Iff(m_n, disj([m, conj([self.at(x, c.target, True) for x in c.cubes])])),
+                     f"{c.label} (remember {c.describe()})")
         for r in self.task.rules:
             self.rule(r)
         parts = []

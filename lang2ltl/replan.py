@@ -103,9 +103,10 @@ def rebase(task: Task, scene: World, achieved: Iterable[GoalKey]) -> Rebased:
                                f"'{words}' cannot be done")
         keep.append(g)
     for c in task.conditions:
-        if c.cube not in present:
-            raise GoalLost(f"{c.label}: {c.cube} is no longer on the table (lost), so the condition "
-                           f"'{c.cube} reaches {c.target}' can never come true")
+        for cube in c.cubes:
+            if cube not in present:
+                raise GoalLost(f"{c.label}: {cube} is no longer on the table (lost), so the condition "
+                               f"'{c.describe()}' can never come true")
     goals = [replace(g, after=tuple(a for a in g.after if a not in dropped_ids)) for g in keep]
     with_goal = {g.cube for g in goals}
     involved = with_goal | {g.target for g in goals if g.target}

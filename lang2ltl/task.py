@@ -120,13 +120,17 @@ class Rule:
 
 @dataclass(frozen=True)
 class Condition:
-    """A state the words wait for ("until the red cube is in the bin")."""
+    """A state the words wait for ("until the red cube is in the bin", "until both reds are in
+    it": every one of ``cubes`` at ``target`` at once)."""
 
     id: str
-    cube: str
+    cubes: tuple[str, ...]
     target: str
     label: str
     sentences: tuple[int, ...]
+
+    def describe(self) -> str:
+        return f"{' and '.join(self.cubes)} {'reach' if len(self.cubes) > 1 else 'reaches'} {self.target}"
 
 
 @dataclass(frozen=True)
@@ -340,9 +344,11 @@ class _Builder:
         cubes = self.cubes_of(state["object"], arriving=True)
         target = self.target_of(state["region"])
         cid = f"c{len(self.conditions)}"
-        if len(cubes) != 1:
-            raise BadInstruction(f"'{state}' must name one cube")
-        self.conditions.append(Condition(cid, cubes[0], target, ins.label, ins.sentences))
+        if not cubes:
+            raise BadInstruction(f"'{state}' names no cube")
+        if target in cubes:
+            raise BadInstruction(f"'{state}': a cube cannot be on itself")
+        self.conditions.append(Condition(cid, tuple(cubes), target, ins.label, ins.sentences))
         return cid
 
     def _tower_order(self, cubes: Sequence[str]) -> list[str]:

@@ -63,6 +63,10 @@ FORMS = {
     "repeat": (SORT, [["repeat(place(all(colour=red), in(left_bin)))"]], {"r1": "left_bin", "r2": "left_bin"}),
     "until": (SORT, [["until(never(pick(b2)), state(b1, in(right_bin)))"], ["place(b2, in(right_bin))"],
                      ["place(b1, in(right_bin))"]], {"b1": "right_bin", "b2": "right_bin"}),
+    "until_a_group": (SORT, [["until(never(pick(all(colour=blue))), state(all(colour=red), in(left_bin)))"],
+                             ["place(all(type=cube, rel=right), in(right_bin))"],
+                             ["place(all(colour=red), in(left_bin))"]],
+                      {"r1": "left_bin", "r2": "left_bin", "b1": "right_bin", "b2": "right_bin"}),
     "cancel": (SORT, [["place(b1, in(right_bin))"], ["place(r1, in(left_bin))"], ["cancel"]], {"b1": "right_bin"}),
     "correct": (SORT, [["place(r1, in(left_bin))"], ["correct(region=on(y1))"]], {"r1": "y1"}),
     "hold_then_place": (SORT, [["pick(object=b1, arm=right)"], ["place(b1, in(right_bin))"]], {"b1": "right_bin"}),
@@ -101,6 +105,10 @@ def test_ordering_words_order_the_moves():
     assert _place_step(out, "b1") < _place_step(out, "r1")
     out = _run(*FORMS["until"][:2])
     assert _place_step(out, "b1") < min(a.step for a in out.run.actions if a.object == "b2")
+    # "Don't touch the blues until both reds are in the left bin": no blue moves before the second red lands.
+    out = _run(*FORMS["until_a_group"][:2])
+    reds_in = max(_place_step(out, "r1"), _place_step(out, "r2"))
+    assert reds_in < min(a.step for a in out.run.actions if a.object in ("b1", "b2"))
 
 
 def test_without_ordering_words_both_arms_work_at_once():
