@@ -166,6 +166,9 @@ class _Builder:
         #: Supports as the goals so far leave them, so "unstack the tower" after "build a tower" sees it.
         self.support: dict[str, str] = {c.id: c.support for c in world.cubes}
         self.groups: list[tuple[int, list[int], frozenset[str]]] = []  # (sentence, goal indices, markers)
+        #: Cubes a lasting rule keeps anything from being put on ("nothing may go on the red one"):
+        #: a tower whose order is free puts them on top.
+        self.protected: set[str] = set()
 
     # descriptions -------------------------------------------------------------
     def cubes_of(self, sym: Symbol, arriving: bool = False) -> list[str]:
@@ -364,12 +367,13 @@ class _Builder:
         else:
             cx = sum(w.get(c).position[0] for c in present) / len(present)
             cy = sum(w.get(c).position[1] for c in present) / len(present)
-            bottom = min(present, key=lambda c: (math.hypot(w.get(c).position[0] - cx,
-                                                            w.get(c).position[1] - cy), c))
+            bottom = min(present, key=lambda c: (c in self.protected, math.hypot(w.get(c).position[0] - cx,
+                                                                              w.get(c).position[1] - cy), c))
             base = [bottom]
             rest = [c for c in cubes if c != bottom]
         b = w.get(base[0]).position
-        rest.sort(key=lambda c: (math.hypot(w.get(c).position[0] - b[0], w.get(c).position[1] - b[1]), c))
+        rest.sort(key=lambda c: (c in self.protected,
+                                 math.hypot(w.get(c).position[0] - b[0], w.get(c).position[1] - b[1]), c))
         return list(base) + rest
 
     def _sort(self, cubes: Sequence[str], arm: str | None, ins: Instruction, released_by: str | None) -> list[int]:
@@ -390,6 +394,20 @@ class _Builder:
         return out
 
 
+def _protected_cubes(world: World, instructions: Sequence[Instruction]) -> set[str]:
+    """Cubes that a ``never(place(..., region=on(X)))`` rule keeps free for good."""
+    out = set()
+    for ins in instructions:
+        sym = ins.symbol
+        if sym.kind != "never" or sym["rule"].kind != "place":
+            continue
+        region = sym["rule"].get("region")
+        ref = region.get("ref") if isinstance(region, Symbol) and region.kind == "on" else None
+        if isinstance(ref, Symbol) and ref.kind == "object" and ref.id in world and world.get(ref.id).is_cube:
+            out.add(ref.id)
+    return out
+
+
 def _canonical(world: World, ids: Iterable[str]) -> list[str]:
     """Left to right (larger y first), then far to near, then id."""
     return sorted(ids, key=lambda i: (-round(world.get(i).position[1], 3), -round(world.get(i).position[0], 3), i))
@@ -403,6 +421,7 @@ def build_task(world: World, instructions: Sequence[Instruction], phrases: dict[
     about missing objects.
     """
     b = _Builder(world, phrases)
+    b.protected = _protected_cubes(world, instructions)
     earlier: list[int] = []
     for ins in instructions:
         gs = b.add(ins)

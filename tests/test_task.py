@@ -161,3 +161,14 @@ def test_a_placement_without_destination_is_bad_input_outside_a_rule():
         build_task(SORT, run([frozenset([open_place])], ["when it comes, it goes"])[-1].instructions)
     t = task(SORT, ["never(place(object=r1))"])   # "don't let go of it" is fine
     assert t.rules and not t.goals
+
+
+def test_a_free_tower_order_puts_a_cube_nothing_may_go_on_at_the_top():
+    world = parse_world({"objects": [
+        {"id": "b1", "type": "cube", "color": "blue", "position": [-0.10, 0.20, 0.02]},
+        {"id": "r1", "type": "cube", "color": "red", "position": [-0.10, 0.30, 0.02]}]})
+    free = task(world, ["stack(all(type=cube))"])
+    assert {(g.cube, g.target) for g in free.goals} == {("r1", "b1")}  # a tie: the first id at the bottom
+    # "Stack the two, but nothing may go on the blue one."
+    ruled = task(world, ["stack(all(type=cube))", "never(place(object=all(type=cube), region=on(b1)))"])
+    assert {(g.cube, g.target) for g in ruled.goals} == {("b1", "r1")}
