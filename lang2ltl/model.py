@@ -213,7 +213,11 @@ class Dataset:
         # sums back into the distinct cells, a fixed sparsity pattern computed once, not in every evaluation.
         n_q = Q.shape[1]
         self.cell = (self.distinct_of[self.nz_phrase] * n_q + Q.indices).astype(np.int64)
-        cells, self.cell_of_nz = np.unique(self.cell, return_inverse=True)
+        # np.unique's sorted cells and inverse, by marking the cells (linear, not a sort of every nonzero)
+        seen = np.zeros(len(distinct) * n_q, dtype=bool)
+        seen[self.cell] = True
+        cells = np.flatnonzero(seen)
+        self.cell_of_nz = (np.cumsum(seen) - 1)[self.cell]
         self.cell_rows, self.cell_cols = cells // n_q, cells % n_q
 
     @property
@@ -235,6 +239,52 @@ def objective(theta: np.ndarray, data: Dataset, l2: float) -> tuple[float, np.nd
     A = sp.csr_matrix((a, (data.cell_rows, data.cell_cols)), shape=(data.Lu.shape[0], nq))
     grad = np.asarray((data.LuT @ A).todense()).ravel() + l2 * theta
     return value, grad
+
+
+class ActiveObjective:
+    """:func:`objective` over the active (l, q) pairs only, bit-identical in value and gradient, about
+    three times faster: the cells of ``Lu @ W`` the candidates read are one fixed sparse matrix times
+    the active weights (the dense ``Lu @ W`` and ``Lu.T @ A`` are never formed), and each candidate's
+    logit is a fixed sparse sum of cells. Every sum runs over the same terms in the same order as in
+    :func:`objective` (skipping only weights that are zero), so L-BFGS takes the same steps."""
+
+    def __init__(self, data: Dataset, flat: np.ndarray) -> None:
+        nl, nq = data.shape
+        self.data, self.flat = data, flat
+        ix = np.int32 if max(nl * nq, data.Lu.nnz * nq) < 2 ** 31 else np.int64   # halves the big temporaries
+        active = np.full(nl * nq, -1, dtype=ix)
+        active[flat] = np.arange(len(flat), dtype=ix)
+        n_cells, n_c = len(data.cell_rows), data.Q.shape[0]
+        # cells x active pairs: cell (i, q) sums W[j, q] over the ling features j of distinct row i, in order
+        Lu = data.Lu
+        lens = np.diff(Lu.indptr).astype(ix)[data.cell_rows]
+        ends = np.cumsum(lens, dtype=np.int64)
+        pos = np.repeat((Lu.indptr[data.cell_rows] - (ends - lens)).astype(ix), lens)
+        pos += np.arange(len(pos), dtype=ix)
+        key = Lu.indices[pos].astype(ix) * nq
+        key += np.repeat(data.cell_cols.astype(ix), lens)
+        pair = active[key]
+        ends -= np.searchsorted(np.flatnonzero(pair < 0), ends)   # pairs that are not parameters drop out
+        self.S = _ones_csr(pair[pair >= 0], np.concatenate(([0], ends)), (n_cells, len(flat)))
+        # candidates x cells: a candidate's logit sums its symbol features' cells, in Q's order
+        self.C = _ones_csr(data.cell_of_nz, data.Q.indptr, (n_c, n_cells))
+        self.full = np.zeros(nl * nq)   # the L2 term sums over the whole (mostly zero) W, as objective() does
+
+    def __call__(self, theta: np.ndarray, l2: float) -> tuple[float, np.ndarray]:
+        data = self.data
+        z = self.C @ (self.S @ theta)
+        s = np.where(data.y > 0, z, -z)
+        self.full[self.flat] = theta
+        value = float(np.dot(data.weight, np.logaddexp(0.0, -s))) + 0.5 * l2 * float(np.dot(self.full, self.full))
+        r = data.weight * (0.5 * (1.0 + np.tanh(0.5 * z)) - data.y)
+        # the transposes are CSC views: their products accumulate each output in increasing row order
+        return value, self.S.T @ (self.C.T @ r) + l2 * theta
+
+
+def _ones_csr(indices: np.ndarray, indptr: np.ndarray, shape: tuple[int, int]) -> sp.csr_matrix:
+    """A 0/1 CSR matrix with the given (not re-sorted) pattern, in 32-bit indices when they fit."""
+    dt = np.int32 if max(len(indices), shape[1]) < 2 ** 31 else np.int64
+    return sp.csr_matrix((np.ones(len(indices)), indices.astype(dt), indptr.astype(dt)), shape=shape)
 
 
 #: Symbol features that describe the particular world (spatial facts, which colour, which arm): they may
@@ -276,21 +326,15 @@ def train_weights(data: Dataset, l2: float = 1.0, max_iter: int = 300, tol: floa
 
     Weights of (l, q) pairs that never co-occur get a zero gradient and stay at
     zero under L2, so the optimizer only sees the active pairs: the same optimum,
-    with a parameter vector about a quarter of the size.
+    with a parameter vector about a quarter of the size (:class:`ActiveObjective`).
     """
     from scipy.optimize import minimize
     nl, nq = data.shape
     rows, cols = active_pairs(data, *(names or (None, None)))
     flat = rows * nq + cols
-
-    def f(theta_active: np.ndarray) -> tuple[float, np.ndarray]:
-        theta = np.zeros(nl * nq)
-        theta[flat] = theta_active
-        value, grad = objective(theta, data, l2)
-        return value, grad[flat]
-
     x0 = np.zeros(len(flat)) if init is None else init.ravel()[flat]
-    res = minimize(f, x0, jac=True, method="L-BFGS-B", options={"maxiter": max_iter, "gtol": tol, "maxcor": 10})
+    res = minimize(ActiveObjective(data, flat), x0, args=(l2,), jac=True, method="L-BFGS-B",
+                   options={"maxiter": max_iter, "gtol": tol, "maxcor": 10})
     W = np.zeros(nl * nq)
     W[flat] = res.x
     stats = {"iterations": int(res.nit), "evaluations": int(res.nfev), "objective": float(res.fun),

@@ -16,7 +16,7 @@ from lang2ltl.default_model import default_grounder, load_model
 from lang2ltl.discourse import Context
 from lang2ltl.features import phrase_views
 from lang2ltl.infer import Grounder, kbest_assignments
-from lang2ltl.model import Dataset, Model, log_sigmoid, objective
+from lang2ltl.model import ActiveObjective, Dataset, Model, active_pairs, log_sigmoid, objective
 from lang2ltl.parse import Parser
 from lang2ltl.symbols import Symbol, parse_symbol
 from lang2ltl.world import parse_world
@@ -112,6 +112,27 @@ def test_objective_over_repeated_phrase_rows_equals_a_per_candidate_reference():
     got_value, got_grad = objective(theta, data, 0.3)
     assert math.isclose(got_value, value, rel_tol=1e-12)
     assert np.allclose(got_grad, grad, rtol=1e-12, atol=1e-12)
+
+
+def test_active_objective_is_bit_identical_to_the_objective():
+    """train_weights' objective over the active pairs gives the very value and gradient (restricted to
+    those pairs) of the dense-form objective, so L-BFGS takes the same steps."""
+    rng = np.random.default_rng(5)
+    base = (rng.random((4, 7)) < 0.5).astype(float)
+    L = sp.csr_matrix(base[[0, 1, 0, 2, 1, 3, 0, 2]])
+    n_c, n_q = 40, 6
+    Q = sp.csr_matrix((rng.random((n_c, n_q)) < 0.5).astype(float))
+    data = Dataset(L, Q, rng.integers(0, 8, n_c), (rng.random(n_c) < 0.4).astype(float), rng.random(n_c) + 0.5)
+    rows, cols = active_pairs(data)
+    keep = rng.random(len(rows)) < 0.8                      # as if some pairs were not allowed
+    flat = (rows * n_q + cols)[keep]
+    fast = ActiveObjective(data, flat)
+    for _ in range(3):
+        theta = np.zeros(7 * n_q)
+        theta[flat] = rng.normal(0, 0.7, len(flat))
+        value, grad = objective(theta, data, 0.3)
+        got_value, got_grad = fast(theta[flat], 0.3)
+        assert got_value == value and np.array_equal(got_grad, grad[flat])
 
 
 def test_gradient_matches_finite_differences():
