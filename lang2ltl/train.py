@@ -29,7 +29,7 @@ import scipy.sparse as sp
 
 from .candidates import RULE_FAMILIES, Generator, PhraseLexicon, Source, WorldFeatures, lexical_properties, rule_symbols
 from .discourse import Context, advance
-from .features import STOP, PhraseView, phrase_views
+from .features import STOP, phrase_views
 from .infer import _later_siblings, _sources, local_sources, sibling_sources
 from .lexicon import Lexicon, load_lexicon
 from .model import Dataset, Model, train_counts, train_weights
@@ -209,13 +209,6 @@ class Built:
     unaligned_spans: int = 0
     phrases: int = 0
 
-    def extend(self, other: "Built") -> None:
-        """Append ``other``'s examples after these and add up its counts."""
-        for name in ("ling", "cands", "labels", "counts", "rule_cands", "rule_labels"):
-            getattr(self, name).extend(getattr(other, name))
-        for name in ("unreachable", "positives", "unaligned_spans", "phrases"):
-            setattr(self, name, getattr(self, name) + getattr(other, name))
-
 
 def _unseen_variant(view, sent: Sentence, lexicon: Lexicon, rng: random.Random, avoid: set[str]):
     """The phrase with one content word swapped for a lexicon neighbour (``grab`` for ``take``), so the
@@ -241,134 +234,76 @@ def _unseen_variant(view, sent: Sentence, lexicon: Lexicon, rng: random.Random, 
     return ling, words
 
 
-def _unseen_plan(data: Sequence[AlignedSentence], views: Sequence[dict[str, PhraseView]], lexicon: Lexicon | None,
-                 unseen_rate: float, avoid: set[str], seed: int) -> list[list[tuple[list[str], tuple[str, ...]] | None]]:
-    """Per sentence, per aligned phrase (bottom up): its simulated-unseen variant or None. Drawn here, in
-    corpus order, so that the random choices do not depend on how the sentences are shared out."""
-    rng = random.Random(seed)
-    plan = []
-    for a, vs in zip(data, views):
-        row = []
-        for p in a.sentence.bottom_up():
-            if p.id not in a.gold:
-                continue
-            variant = None
-            if unseen_rate and lexicon is not None and rng.random() < unseen_rate:
-                variant = _unseen_variant(vs[p.id], a.sentence, lexicon, rng, avoid)
-            row.append(variant)
-        plan.append(row)
-    return plan
-
-
-def _sentence_examples(b: Built, a: AlignedSentence, views: dict[str, PhraseView], variants: Sequence,
-                       children: dict[str, frozenset[Symbol]], anchors: dict[str, frozenset[str]],
-                       lexicon: Lexicon | None, rules: bool, cache: dict, wf: WorldFeatures) -> None:
-    """Append one sentence's examples to ``b``."""
-    b.unaligned_spans += a.unaligned_spans
-    local = local_sources(a.sentence, views, children)
-    todo = iter(variants)
-    for p in a.sentence.bottom_up():
-        if p.id not in a.gold:
-            continue
-        view = views[p.id]
-        plex = PhraseLexicon(view.content_words, anchors, lexicon, cache)
-        desc = _sources(a.sentence, views, p, children)
-        gold = a.gold[p.id]
-        keep = frozenset(sub for g in gold for sub in g.walk())
-        sib = sibling_sources(a.sentence, views, p, {c: children.get(c, frozenset())
-                                                     for c in _later_siblings(a.sentence, p)})
-        cands = Generator(wf, a.context, plex, view.type, view.span, desc, None, p.parent is None,
-                          keep=keep, local=local.get(p.id, ()), siblings=sib).generate()
-        have = {c.symbol for c in cands}
-        b.unreachable += len(gold - have)
-        b.positives += len(gold & have)
-        b.phrases += 1
-        b.ling.append(list(view.ling))
-        b.cands.append([sorted(c.feats) for c in cands])
-        b.labels.append([1 if c.symbol in gold else 0 for c in cands])
-        b.counts.append(len(gold & have))
-        rc, rl = [], []
-        if rules:
-            used = set()
-            for s in gold:
-                used |= rule_symbols(s, a.world)
-            for fam, names in RULE_FAMILIES.items():
-                for r in names:
-                    rc.append([f"rule={r}", f"rulefam={fam}"] + plex.features(r))
-                    rl.append(1 if r in used else 0)
-            b.rule_cands.append(rc)
-            b.rule_labels.append(rl)
-        variant = next(todo)
-        if variant is not None:
-            vling, vwords = variant
-            vplex = PhraseLexicon(vwords, anchors, lexicon, cache)
-            vc = Generator(wf, a.context, vplex, view.type, view.span, desc, None, p.parent is None,
-                           keep=keep, local=local.get(p.id, ()), siblings=sib).generate()
-            b.ling.append(vling)
-            b.cands.append([sorted(c.feats) for c in vc])
-            b.labels.append([1 if c.symbol in gold else 0 for c in vc])
-            b.counts.append(len(gold & {c.symbol for c in vc}))
-            if rules:
-                b.rule_cands.append([[f"rule={r}", f"rulefam={fam}"] + vplex.features(r)
-                                     for fam, names in RULE_FAMILIES.items() for r in names])
-                b.rule_labels.append(rl)
-
-
-def _examples_chunk(bounds: tuple[int, int]) -> Built:
-    """Examples of the sentences ``data[lo:hi]`` of the build that :func:`build_examples` shares out."""
-    data, views, plan, predicted, anchors, lexicon, rules = _FORKED
-    b = Built()
-    cache: dict = {}
-    wf_cache: dict[int, WorldFeatures] = {}
-    for k in range(*bounds):
-        a = data[k]
-        wf = wf_cache.setdefault(id(a.world), WorldFeatures(a.world))
-        _sentence_examples(b, a, views[k], plan[k], a.gold if predicted is None else predicted[k], anchors,
-                           lexicon, rules, cache, wf)
-    return b
-
-
 def build_examples(data: Sequence[AlignedSentence], anchors: dict[str, frozenset[str]], lexicon: Lexicon | None,
                    rules: bool = True, predicted: Sequence[dict[str, frozenset[Symbol]]] | None = None,
-                   unseen_rate: float = 0.0, avoid: Iterable[str] = (), seed: int = 0,
-                   workers: int | None = None) -> Built:
+                   unseen_rate: float = 0.0, avoid: Iterable[str] = (), seed: int = 0) -> Built:
     """Examples for every aligned phrase. Descendants' groundings are the true ones, or, with
     ``predicted`` (one mapping per sentence), what a first-round model predicted for them. With
     ``unseen_rate``, that share of phrases is also added with one word swapped for a lexicon
-    neighbour outside ``avoid`` (the lexical holdout's words are never used). Sentences are
-    independent once the random variants are drawn, so forked workers share them (see
-    :func:`_fork_map`); the examples are the same, in the same order."""
-    views = [phrase_views(a.sentence, lexicon, a.first) for a in data]
-    plan = _unseen_plan(data, views, lexicon, unseen_rate, set(avoid), seed)
+    neighbour outside ``avoid`` (the lexical holdout's words are never used)."""
     b = Built()
-    for part in _fork_map(_examples_chunk, (data, views, plan, predicted, anchors, lexicon, rules), len(data), workers):
-        b.extend(part)
+    rng = random.Random(seed)
+    avoid = set(avoid)
+    cache: dict = {}
+    wf_cache: dict[int, WorldFeatures] = {}
+    for k, a in enumerate(data):
+        b.unaligned_spans += a.unaligned_spans
+        wf = wf_cache.setdefault(id(a.world), WorldFeatures(a.world))
+        views = phrase_views(a.sentence, lexicon, a.first)
+        children = a.gold if predicted is None else predicted[k]
+        local = local_sources(a.sentence, views, children)
+        for p in a.sentence.bottom_up():
+            if p.id not in a.gold:
+                continue
+            view = views[p.id]
+            plex = PhraseLexicon(view.content_words, anchors, lexicon, cache)
+            desc = _sources(a.sentence, views, p, children)
+            gold = a.gold[p.id]
+            keep = frozenset(sub for g in gold for sub in g.walk())
+            sib = sibling_sources(a.sentence, views, p, {c: children.get(c, frozenset())
+                                                         for c in _later_siblings(a.sentence, p)})
+            cands = Generator(wf, a.context, plex, view.type, view.span, desc, None, p.parent is None,
+                              keep=keep, local=local.get(p.id, ()), siblings=sib).generate()
+            have = {c.symbol for c in cands}
+            b.unreachable += len(gold - have)
+            b.positives += len(gold & have)
+            b.phrases += 1
+            b.ling.append(list(view.ling))
+            b.cands.append([sorted(c.feats) for c in cands])
+            b.labels.append([1 if c.symbol in gold else 0 for c in cands])
+            b.counts.append(len(gold & have))
+            rc, rl = [], []
+            if rules:
+                used = set()
+                for s in gold:
+                    used |= rule_symbols(s, a.world)
+                for fam, names in RULE_FAMILIES.items():
+                    for r in names:
+                        rc.append([f"rule={r}", f"rulefam={fam}"] + plex.features(r))
+                        rl.append(1 if r in used else 0)
+                b.rule_cands.append(rc)
+                b.rule_labels.append(rl)
+            if unseen_rate and lexicon is not None and rng.random() < unseen_rate:
+                variant = _unseen_variant(view, a.sentence, lexicon, rng, avoid)
+                if variant is not None:
+                    vling, vwords = variant
+                    vplex = PhraseLexicon(vwords, anchors, lexicon, cache)
+                    vc = Generator(wf, a.context, vplex, view.type, view.span, desc, None, p.parent is None,
+                                   keep=keep, local=local.get(p.id, ()), siblings=sib).generate()
+                    b.ling.append(vling)
+                    b.cands.append([sorted(c.feats) for c in vc])
+                    b.labels.append([1 if c.symbol in gold else 0 for c in vc])
+                    b.counts.append(len(gold & {c.symbol for c in vc}))
+                    if rules:
+                        b.rule_cands.append([[f"rule={r}", f"rulefam={fam}"] + vplex.features(r)
+                                             for fam, names in RULE_FAMILIES.items() for r in names])
+                        b.rule_labels.append(rl)
     return b
 
 
-#: Below this many sentences the round-2 predictions and the examples are made in this process (forking costs more).
+#: Below this many sentences the round-2 predictions are made in this process (forking costs more).
 PARALLEL_MIN = 400
 _FORKED: tuple | None = None
-
-
-def _fork_map(fn: Callable[[tuple[int, int]], Any], shared: tuple, n: int, workers: int | None = None) -> list:
-    """``[fn((lo, hi)) for consecutive chunks of range(n)]``, in order, with ``shared`` in :data:`_FORKED`.
-    On a multi-core machine forked workers (which inherit ``shared`` instead of receiving it pickled)
-    run the chunks; small jobs stay in this process, as one chunk."""
-    global _FORKED
-    import multiprocessing
-    import os
-    workers = workers if workers is not None else min(2, os.cpu_count() or 1)
-    _FORKED = shared
-    try:
-        if workers < 2 or n < PARALLEL_MIN or "fork" not in multiprocessing.get_all_start_methods():
-            return [fn((0, n))]
-        step = -(-n // (2 * workers))
-        chunks = [(i, min(i + step, n)) for i in range(0, n, step)]
-        with multiprocessing.get_context("fork").Pool(workers) as pool:
-            return pool.map(fn, chunks)
-    finally:
-        _FORKED = None
 
 
 def _predict_chunk(bounds: tuple[int, int]) -> list[dict[str, frozenset[Symbol]]]:
@@ -379,7 +314,21 @@ def _predict_chunk(bounds: tuple[int, int]) -> list[dict[str, frozenset[Symbol]]
 def predict_phrases(g, data: Sequence[AlignedSentence], workers: int | None = None) -> list[dict[str, frozenset[Symbol]]]:
     """Every training sentence grounded by the first-round model (with its true context). Sentences are
     independent, so on a multi-core machine forked workers share them; the results are the same."""
-    return [p for part in _fork_map(_predict_chunk, (g, data), len(data), workers) for p in part]
+    global _FORKED
+    import multiprocessing
+    import os
+    workers = workers if workers is not None else min(2, os.cpu_count() or 1)
+    if workers < 2 or len(data) < PARALLEL_MIN or "fork" not in multiprocessing.get_all_start_methods():
+        return [g.ground_sentence(a.sentence, a.world, a.context, a.first).phrases for a in data]
+    step = -(-len(data) // (2 * workers))
+    chunks = [(i, min(i + step, len(data))) for i in range(0, len(data), step)]
+    _FORKED = (g, data)
+    try:
+        with multiprocessing.get_context("fork").Pool(workers) as pool:
+            parts = pool.map(_predict_chunk, chunks)
+    finally:
+        _FORKED = None
+    return [p for part in parts for p in part]
 
 
 def _names(index: dict[str, int]) -> list[str]:

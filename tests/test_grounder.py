@@ -415,23 +415,6 @@ def test_round_two_predictions_are_the_same_in_forked_workers(monkeypatch):
     assert any(p for p in serial)
 
 
-def test_examples_are_the_same_in_forked_workers(monkeypatch):
-    """Training examples (with simulated unseen words, drawn in corpus order) built by two forked
-    workers are the ones a single process builds, in the same order, in both rounds."""
-    from corpora.format import load_corpus
-    from lang2ltl import train as train_mod
-    from lang2ltl.lexicon import load_lexicon
-    data = train_mod.aligned_sentences(load_corpus(None)[:12])
-    anchors, lex = train_mod.learn_anchors(data), load_lexicon()
-    monkeypatch.setattr(train_mod, "PARALLEL_MIN", 1)
-    predicted = [{pid: frozenset() for pid in a.gold} for a in data]
-    for kw in ({}, {"rules": False, "predicted": predicted, "seed": 1}):
-        serial = train_mod.build_examples(data, anchors, lex, unseen_rate=0.5, workers=1, **kw)
-        forked = train_mod.build_examples(data, anchors, lex, unseen_rate=0.5, workers=2, **kw)
-        assert forked == serial and serial.phrases > len(data)
-        assert len(serial.ling) > serial.phrases        # some simulated unseen variants
-
-
 def test_flat_dcg_counts_the_work_of_both_its_passes(parser):
     """Flat DCG grounds each sentence once alone (to collect every sentence's entities) and again
     with the other sentences' entities: its factor evaluations (and time) are those of both passes."""
