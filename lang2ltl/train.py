@@ -17,12 +17,14 @@ trained on the same phrases with rule symbols as candidates.
 """
 from __future__ import annotations
 
+import gc
 import logging
 import random
 import time
 from collections import Counter, defaultdict
+from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import Any, Callable, Iterable, Sequence
+from typing import Any, Callable, Iterable, Iterator, Sequence
 
 import numpy as np
 import scipy.sparse as sp
@@ -380,6 +382,21 @@ def to_dataset(ling_lists, cand_lists, label_lists, ling_index, sym_index, negat
     return Dataset(L, Q, np.asarray(phrase_of, dtype=np.int64), np.asarray(y), np.asarray(weight))
 
 
+@contextmanager
+def _collector_paused() -> Iterator[None]:
+    """The cyclic garbage collector off for a while. Training allocates millions of small container objects
+    (feature lists, candidates, parses) that all live until it ends; the collector would scan them over and
+    over as they pile up. What training leaves as cyclic garbage is small and collected afterwards."""
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
+
+
+@_collector_paused()
 def train(entries: Sequence, l2: float = L2, max_iter: int = MAX_ITER, negative_rate: float = NEGATIVE_RATE,
           parser: Parser | None = None, lexicon: Lexicon | None | bool = True, families: Sequence[str] = (),
           rounds: int = 2, beam: int = 3, unseen_rate: float = UNSEEN_RATE,

@@ -415,6 +415,17 @@ def test_round_two_predictions_are_the_same_in_forked_workers(monkeypatch):
     assert any(p for p in serial)
 
 
+def test_training_pauses_the_garbage_collector_and_restores_it():
+    import gc
+    from lang2ltl.train import _collector_paused
+    assert gc.isenabled()
+    with pytest.raises(ValueError):
+        with _collector_paused():
+            assert not gc.isenabled()
+            raise ValueError
+    assert gc.isenabled()
+
+
 def test_flat_dcg_counts_the_work_of_both_its_passes(parser):
     """Flat DCG grounds each sentence once alone (to collect every sentence's entities) and again
     with the other sentences' entities: its factor evaluations (and time) are those of both passes."""
