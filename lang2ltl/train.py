@@ -351,18 +351,38 @@ def _index(feature_lists: Iterable[Iterable[str]], min_count: int = 1) -> dict[s
     return index
 
 
-def to_dataset(ling_lists, cand_lists, label_lists, ling_index, sym_index, negative_rate: float = NEGATIVE_RATE,
-               seed: int = 0) -> Dataset:
-    rng = random.Random(seed)
+def _symbol_index(cand_lists: Iterable[list[list[str]]], known: Iterable[str] = ()) -> dict[str, int]:
+    """Every symbol feature of the candidates (and ``known``), sorted: ``_index`` with ``bias`` left out,
+    found by set union (a feature needs one occurrence, so nothing is counted)."""
+    feats = set(known)
+    for cs in cand_lists:
+        for c in cs:
+            feats.update(c)
+    feats.discard("bias")
+    return {f: i for i, f in enumerate(sorted(feats))}
+
+
+def _ling_matrix(ling_lists: Sequence[Sequence[str]], ling_index: dict[str, int]) -> sp.csr_matrix:
+    """Phrases x linguistic features, 0/1."""
     L_rows, L_cols = [], []
-    Q_indptr, Q_indices = [0], []
-    phrase_of, y, weight = [], [], []
-    for pi, (lf, cands, labels) in enumerate(zip(ling_lists, cand_lists, label_lists)):
+    for pi, lf in enumerate(ling_lists):
         for f in lf:
             j = ling_index.get(f)
             if j is not None:
                 L_rows.append(pi)
                 L_cols.append(j)
+    L = sp.csr_matrix((np.ones(len(L_rows)), (L_rows, L_cols)), shape=(len(ling_lists), len(ling_index)))
+    L.data[:] = 1.0
+    return L
+
+
+def to_dataset(ling_lists, cand_lists, label_lists, ling_index, sym_index, negative_rate: float = NEGATIVE_RATE,
+               seed: int = 0, rng: random.Random | None = None) -> Dataset:
+    """The examples in bulk form. Negatives are subsampled with ``rng`` (default: seeded with ``seed``)."""
+    rng = rng if rng is not None else random.Random(seed)
+    Q_indptr, Q_indices = [0], []
+    phrase_of, y, weight = [], [], []
+    for pi, (cands, labels) in enumerate(zip(cand_lists, label_lists)):
         for feats, lab in zip(cands, labels):
             w = 1.0
             if not lab and negative_rate < 1.0:
@@ -375,11 +395,25 @@ def to_dataset(ling_lists, cand_lists, label_lists, ling_index, sym_index, negat
             phrase_of.append(pi)
             y.append(float(lab))
             weight.append(w)
-    L = sp.csr_matrix((np.ones(len(L_rows)), (L_rows, L_cols)), shape=(len(ling_lists), len(ling_index)))
-    L.data[:] = 1.0
     Q = sp.csr_matrix((np.ones(len(Q_indices)), np.asarray(Q_indices, dtype=np.int64), np.asarray(Q_indptr)),
                       shape=(len(y), len(sym_index)))
-    return Dataset(L, Q, np.asarray(phrase_of, dtype=np.int64), np.asarray(y), np.asarray(weight))
+    return Dataset(_ling_matrix(ling_lists, ling_index), Q, np.asarray(phrase_of, dtype=np.int64), np.asarray(y),
+                   np.asarray(weight))
+
+
+def extend_dataset(ds: Dataset, ds_sym: dict[str, int], ling_lists, cand_lists, label_lists, ling_index, sym_index,
+                   negative_rate: float, rng: random.Random) -> Dataset:
+    """``to_dataset`` of ``ds``'s examples followed by more (``ling_lists`` covers both, the candidates
+    and labels only the new phrases; ``rng`` continues where ``ds``'s subsampling stopped), without
+    indexing ``ds``'s candidates again: ``sym_index`` holds all of ``ds_sym`` in the same (sorted) order,
+    so their rows keep their features, renumbered."""
+    n_old = ds.L.shape[0]
+    new = to_dataset([()] * len(cand_lists), cand_lists, label_lists, {}, sym_index, negative_rate, rng=rng)
+    renumber = np.array([sym_index[f] for f in _names(ds_sym)], dtype=np.int64)
+    old_q = sp.csr_matrix((ds.Q.data, renumber[ds.Q.indices], ds.Q.indptr), shape=(ds.Q.shape[0], len(sym_index)))
+    return Dataset(_ling_matrix(ling_lists, ling_index), sp.vstack([old_q, new.Q], format="csr"),
+                   np.concatenate([ds.phrase, new.phrase + n_old]), np.concatenate([ds.y, new.y]),
+                   np.concatenate([ds.weight, new.weight]))
 
 
 @contextmanager
@@ -425,10 +459,9 @@ def train(entries: Sequence, l2: float = L2, max_iter: int = MAX_ITER, negative_
         built.cands = [[[f for f in c if not f.startswith(drop)] for c in cs] for cs in built.cands]
     t_feats = time.perf_counter()
     ling_index = _index(built.ling, MIN_LING_COUNT)
-    sym_index = _index(f for cs in built.cands for f in cs)
-    sym_index.pop("bias", None)
-    sym_index = {f: i for i, f in enumerate(sorted(sym_index))}
-    ds = to_dataset(built.ling, built.cands, built.labels, ling_index, sym_index, negative_rate)
+    sym_index = _symbol_index(built.cands)
+    rng = random.Random(0)   # subsamples negatives; round 2 continues it over its new examples
+    ds = to_dataset(built.ling, built.cands, built.labels, ling_index, sym_index, negative_rate, rng=rng)
     W, stats = train_weights(ds, l2=l2, max_iter=max_iter, names=(_names(ling_index), _names(sym_index)))
     t_round1 = time.perf_counter()
     rule_sym = {f: i for i, f in enumerate(sorted({f for cs in built.rule_cands for c in cs for f in c}))}
@@ -452,17 +485,13 @@ def train(entries: Sequence, l2: float = L2, max_iter: int = MAX_ITER, negative_
             b2.ling = [[f for f in fl if not f.startswith(drop)] for fl in b2.ling]
             b2.cands = [[[f for f in c if not f.startswith(drop)] for c in cs] for cs in b2.cands]
         ling_all = built.ling + b2.ling
-        cands_all = built.cands + b2.cands
-        labels_all = built.labels + b2.labels
         ling2 = _index(ling_all, MIN_LING_COUNT)
-        sym2 = _index(f for cs in cands_all for f in cs)
-        sym2.pop("bias", None)
-        sym2 = {f: i for i, f in enumerate(sorted(sym2))}
+        sym2 = _symbol_index(b2.cands, sym_index)
         init = np.zeros((len(ling2), len(sym2)))
         li = np.array([ling2[f] for f in ling_index]), np.array([ling_index[f] for f in ling_index])
         sj = [(sym2[f], j) for f, j in sym_index.items() if f in sym2]
         init[np.ix_(li[0], [a for a, _ in sj])] = W[np.ix_(li[1], [b for _, b in sj])]
-        ds = to_dataset(ling_all, cands_all, labels_all, ling2, sym2, negative_rate)
+        ds = extend_dataset(ds, sym_index, ling_all, b2.cands, b2.labels, ling2, sym2, negative_rate, rng)
         W, stats2 = train_weights(ds, l2=l2, max_iter=max_iter, init=init, names=(_names(ling2), _names(sym2)))
         RW2 = np.zeros((len(ling2), RW.shape[1]))
         RW2[li[0]] = RW[li[1]]

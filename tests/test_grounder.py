@@ -415,6 +415,37 @@ def test_round_two_predictions_are_the_same_in_forked_workers(monkeypatch):
     assert any(p for p in serial)
 
 
+def test_round_two_dataset_extends_round_one_as_if_indexed_anew():
+    """Round 2 reuses round 1's indexed candidates (renumbered into the larger symbol index) and continues
+    its negative subsampling: the dataset is the one indexing all examples at once gives."""
+    import random
+    from lang2ltl import train as train_mod
+    rnd = random.Random(4)
+    names = [f"f{i}" for i in range(12)] + ["bias"]
+
+    def phrases(n):
+        ling = [rnd.sample(names, 4) for _ in range(n)]
+        cands = [[sorted(rnd.sample(names[:8] if n > 5 else names, 3)) for _ in range(rnd.randint(1, 4))]
+                 for _ in range(n)]
+        return ling, cands, [[rnd.randint(0, 1) for _ in cs] for cs in cands]
+    l1, c1, y1 = phrases(6)
+    l2, c2, y2 = phrases(5)
+    sym1 = train_mod._symbol_index(c1)
+    sym2 = train_mod._symbol_index(c2, sym1)
+    old = train_mod._index(f for cs in c1 + c2 for f in cs)
+    old.pop("bias", None)
+    assert sym2 == {f: i for i, f in enumerate(sorted(old))} and len(sym2) > len(sym1)
+    ling = train_mod._index(l1 + l2, 2)
+    rng = random.Random(0)
+    ds1 = train_mod.to_dataset(l1, c1, y1, ling, sym1, 0.5, rng=rng)
+    got = train_mod.extend_dataset(ds1, sym1, l1 + l2, c2, y2, ling, sym2, 0.5, rng)
+    want = train_mod.to_dataset(l1 + l2, c1 + c2, y1 + y2, ling, sym2, 0.5)
+    assert np.array_equal(got.L.toarray(), want.L.toarray()) and np.array_equal(got.Q.toarray(), want.Q.toarray())
+    assert np.array_equal(got.Q.indices, want.Q.indices) and np.array_equal(got.Q.indptr, want.Q.indptr)
+    for name in ("phrase", "y", "weight"):
+        assert np.array_equal(getattr(got, name), getattr(want, name))
+
+
 def test_training_pauses_the_garbage_collector_and_restores_it():
     import gc
     from lang2ltl.train import _collector_paused
