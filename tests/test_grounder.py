@@ -16,7 +16,7 @@ from lang2ltl.default_model import default_grounder, load_model
 from lang2ltl.discourse import Context
 from lang2ltl.features import phrase_views
 from lang2ltl.infer import Grounder, kbest_assignments
-from lang2ltl.model import Dataset, Model, log_sigmoid, objective
+from lang2ltl.model import ActiveObjective, Dataset, Model, active_pairs, log_sigmoid, objective
 from lang2ltl.parse import Parser
 from lang2ltl.symbols import Symbol, parse_symbol
 from lang2ltl.world import parse_world
@@ -112,6 +112,27 @@ def test_objective_over_repeated_phrase_rows_equals_a_per_candidate_reference():
     got_value, got_grad = objective(theta, data, 0.3)
     assert math.isclose(got_value, value, rel_tol=1e-12)
     assert np.allclose(got_grad, grad, rtol=1e-12, atol=1e-12)
+
+
+def test_active_objective_is_bit_identical_to_the_objective():
+    """train_weights' objective over the active pairs gives the very value and gradient (restricted to
+    those pairs) of the dense-form objective, so L-BFGS takes the same steps."""
+    rng = np.random.default_rng(5)
+    base = (rng.random((4, 7)) < 0.5).astype(float)
+    L = sp.csr_matrix(base[[0, 1, 0, 2, 1, 3, 0, 2]])
+    n_c, n_q = 40, 6
+    Q = sp.csr_matrix((rng.random((n_c, n_q)) < 0.5).astype(float))
+    data = Dataset(L, Q, rng.integers(0, 8, n_c), (rng.random(n_c) < 0.4).astype(float), rng.random(n_c) + 0.5)
+    rows, cols = active_pairs(data)
+    keep = rng.random(len(rows)) < 0.8                      # as if some pairs were not allowed
+    flat = (rows * n_q + cols)[keep]
+    fast = ActiveObjective(data, flat)
+    for _ in range(3):
+        theta = np.zeros(7 * n_q)
+        theta[flat] = rng.normal(0, 0.7, len(flat))
+        value, grad = objective(theta, data, 0.3)
+        got_value, got_grad = fast(theta[flat], 0.3)
+        assert got_value == value and np.array_equal(got_grad, grad[flat])
 
 
 def test_gradient_matches_finite_differences():
@@ -406,6 +427,48 @@ def test_round_two_predictions_are_the_same_in_forked_workers(monkeypatch):
     forked = train_mod.predict_phrases(g, data, workers=2)
     assert len(serial) == len(data) and forked == serial
     assert any(p for p in serial)
+
+
+def test_round_two_dataset_extends_round_one_as_if_indexed_anew():
+    """Round 2 reuses round 1's indexed candidates (renumbered into the larger symbol index) and continues
+    its negative subsampling: the dataset is the one indexing all examples at once gives."""
+    import random
+    from lang2ltl import train as train_mod
+    rnd = random.Random(4)
+    names = [f"f{i}" for i in range(12)] + ["bias"]
+
+    def phrases(n):
+        ling = [rnd.sample(names, 4) for _ in range(n)]
+        cands = [[sorted(rnd.sample(names[:8] if n > 5 else names, 3)) for _ in range(rnd.randint(1, 4))]
+                 for _ in range(n)]
+        return ling, cands, [[rnd.randint(0, 1) for _ in cs] for cs in cands]
+    l1, c1, y1 = phrases(6)
+    l2, c2, y2 = phrases(5)
+    sym1 = train_mod._symbol_index(c1)
+    sym2 = train_mod._symbol_index(c2, sym1)
+    old = train_mod._index(f for cs in c1 + c2 for f in cs)
+    old.pop("bias", None)
+    assert sym2 == {f: i for i, f in enumerate(sorted(old))} and len(sym2) > len(sym1)
+    ling = train_mod._index(l1 + l2, 2)
+    rng = random.Random(0)
+    ds1 = train_mod.to_dataset(l1, c1, y1, ling, sym1, 0.5, rng=rng)
+    got = train_mod.extend_dataset(ds1, sym1, l1 + l2, c2, y2, ling, sym2, 0.5, rng)
+    want = train_mod.to_dataset(l1 + l2, c1 + c2, y1 + y2, ling, sym2, 0.5)
+    assert np.array_equal(got.L.toarray(), want.L.toarray()) and np.array_equal(got.Q.toarray(), want.Q.toarray())
+    assert np.array_equal(got.Q.indices, want.Q.indices) and np.array_equal(got.Q.indptr, want.Q.indptr)
+    for name in ("phrase", "y", "weight"):
+        assert np.array_equal(getattr(got, name), getattr(want, name))
+
+
+def test_training_pauses_the_garbage_collector_and_restores_it():
+    import gc
+    from lang2ltl.train import _collector_paused
+    assert gc.isenabled()
+    with pytest.raises(ValueError):
+        with _collector_paused():
+            assert not gc.isenabled()
+            raise ValueError
+    assert gc.isenabled()
 
 
 def test_flat_dcg_counts_the_work_of_both_its_passes(parser):
