@@ -100,7 +100,7 @@ def evaluate_entries(grounder: Grounder, entries: Sequence, parser: Parser | Non
     sent_ok = mono_ok = fs_ok = 0
     ph_ok = ph_n = 0
     spacy_ok = own_ok = own_fs = 0
-    spacy_parser = Parser(parser.nlp, SPACY)
+    spacy_parser = Parser(parser.nlp, SPACY) if spacy_segmentation else None
     ground_ms, parse_ms = [], []
     phen: dict[str, list[int]] = defaultdict(list)
     task_ok: dict[str, list[int]] = defaultdict(list)
