@@ -70,20 +70,39 @@ class Source:
     first: str = ""
 
 
-@dataclass
+@dataclass(slots=True)
 class Candidate:
+    """A candidate symbol of a phrase with its features (slots: generation makes a million of them on the
+    corpus, and a slotted object is smaller and quicker to fill than one with a ``__dict__``)."""
+
     symbol: Symbol
     feats: set[str] = field(default_factory=set)
     sources: dict[str, Source] = field(default_factory=dict)
 
 
 # --------------------------------------------------------------------------- world facts
-class WorldFeatures:
-    """Per-world cache: symbol space and static spatial features of every object."""
+class ComposedSymbols:
+    """Composed symbols and safety patterns by their parts, for every world that shares it (one grounder's):
+    they are values that do not depend on the world, and every corpus monologue has its own world, where
+    the candidates rebuilt the same few thousand symbols each time."""
 
-    def __init__(self, world: World):
+    def __init__(self) -> None:
+        #: :meth:`WorldFeatures.action`, ``wrapped``, ``ref_relation`` and ``region`` by their arguments.
+        self.symbols: dict[tuple, Symbol] = {}
+        #: :meth:`WorldFeatures.never_patterns` by their arguments.
+        self.never: dict[tuple, list] = {}
+
+
+class WorldFeatures:
+    """Per-world cache: symbol space and static spatial features of every object. ``composed`` keeps the
+    world-independent symbols it composes (its own when not given)."""
+
+    def __init__(self, world: World, composed: ComposedSymbols | None = None):
         self.world = world
         self.space = SymbolSpace(world)
+        composed = composed if composed is not None else ComposedSymbols()
+        self._symbols = composed.symbols
+        self._never = composed.never
 
     @cached_property
     def object_feats(self) -> dict[str, tuple[str, ...]]:
@@ -275,12 +294,9 @@ class WorldFeatures:
             out = self._never[key] = [(p, f, Symbol("never", (("rule", p),))) for p, f in _never_patterns(objs, regs, arms)]
         return out
 
-    @cached_property
-    def _never(self) -> dict[tuple, list]:
-        return {}
-
-    # Composed symbols, made once per world: the candidates of every child combination rebuild the same ones
-    # (a symbol is immutable; one object per value also makes the later lookups cheaper).
+    # Composed symbols, made once (per world or per :class:`ComposedSymbols`): the candidates of every child
+    # combination rebuild the same ones (a symbol is immutable; one object per value also makes the later lookups
+    # cheaper).
     def action(self, kind: str, obj: Symbol, reg: Symbol | None, arm: str | None) -> Symbol:
         """``Symbol.make(kind, object=obj, region=reg, arm=arm)``."""
         key = (kind, obj, reg, arm)
@@ -318,10 +334,6 @@ class WorldFeatures:
             self._symbols.clear()
         self._symbols[key] = sym
         return sym
-
-    @cached_property
-    def _symbols(self) -> dict[tuple, Symbol]:
-        return {}
 
 
 class _ContextInfo:
@@ -480,19 +492,47 @@ def _base_key(sym: Symbol, world: World) -> tuple:
     return (k,)
 
 
+class BaseFeatureCache:
+    """:meth:`PhraseLexicon.base_features` by the phrase's words and :func:`_base_key`, for the phrase lexicons
+    of every sentence (they depend only on the words, the key, the anchors and the lexicon, which the lexicons
+    sharing one cache must share): without it each sentence's phrases recompute them. Equal feature sets are
+    stored once, so the long-lived cache adds few objects for the garbage collector to walk."""
+
+    def __init__(self, limit: int = 4096):
+        self.limit = limit
+        self._by_words: dict[str, dict[tuple, frozenset[str]]] = {}
+        self._values: dict[frozenset[str], frozenset[str]] = {}
+
+    def for_words(self, key: str) -> dict[tuple, frozenset[str]]:
+        """The base features by :func:`_base_key` of the words ``key`` (:attr:`PhraseLexicon.key`)."""
+        out = self._by_words.get(key)
+        if out is None:
+            if len(self._by_words) >= self.limit:
+                self._by_words.clear()
+                self._values.clear()
+            out = self._by_words[key] = {}
+        return out
+
+    def intern(self, feats: frozenset[str]) -> frozenset[str]:
+        """The stored set equal to ``feats`` (``feats`` itself the first time)."""
+        return self._values.setdefault(feats, feats)
+
+
 class PhraseLexicon:
     """For one phrase: which learned properties its words match, and how (cached per word)."""
 
     def __init__(self, words: Sequence[str], anchors: dict[str, frozenset[str]], lexicon: Lexicon | None,
-                 cache: dict):
+                 cache: dict, base_cache: BaseFeatureCache | None = None):
         self.words = [w for w in words if w.isalpha()]
         #: The words as one string (its hash is cached), never equal to a single word of the relation cache.
         self.key = "\x00" + "\x1f".join(self.words)
         self._memo: dict[str, list[str]] = {}
         self._base: dict[Symbol, frozenset[str]] = {}
         self._base_world: World | None = None
-        #: Base features by :func:`_base_key` (which includes an object's type and colour: no world needed).
-        self._by_key: dict[tuple, frozenset[str]] = {}
+        self._base_cache = base_cache
+        #: Base features by :func:`_base_key` (which includes an object's type and colour: no world needed),
+        #: shared with the other lexicons of the same words through ``base_cache``.
+        self._by_key: dict[tuple, frozenset[str]] = {} if base_cache is None else base_cache.for_words(self.key)
         self.anchors = anchors
         self.lexicon = lexicon
         self.cache = cache
@@ -528,7 +568,10 @@ class PhraseLexicon:
                     props = props + [f"ot={o.type}"] + ([f"oc={o.color}"] if o.color else [])
                 for prop in props:
                     feats.update(self.features(prop))
-                out = self._by_key[key] = frozenset(feats)
+                out = frozenset(feats)
+                if self._base_cache is not None:
+                    out = self._base_cache.intern(out)
+                self._by_key[key] = out
             self._base[sym] = out
         return out
 

@@ -27,12 +27,14 @@ import heapq
 import itertools
 import math
 import time
+from array import array
 from dataclasses import dataclass, field, replace
 from typing import Iterable, Sequence
 
 import numpy as np
 
-from .candidates import INSTRUCTION_KINDS, RULE_FAMILIES, Admissible, Candidate, Generator, PhraseLexicon, Source, WorldFeatures
+from .candidates import (INSTRUCTION_KINDS, RULE_FAMILIES, Admissible, BaseFeatureCache, Candidate, ComposedSymbols,
+                         Generator, PhraseLexicon, Source, WorldFeatures)
 from .discourse import Context, advance
 from .features import PhraseView, phrase_views
 from .groundings import Groundings, PhraseGrounding, SentenceGroundings
@@ -154,11 +156,14 @@ class Grounder:
         self.mode = mode
         self.lexicon = lexicon if lexicon is not None else load_lexicon()
         self._lex_cache: dict = {}
+        self._base_cache = BaseFeatureCache()
+        self._composed = ComposedSymbols()
         self._world_cache: dict[int, WorldFeatures] = {}
         self._phrase_cache: dict[tuple[str, ...], tuple] = {}
         self._adm_cache: dict[tuple, Admissible] = {}
         self._rank: tuple[dict[str, int], np.ndarray] | None = None
         self._rule_fixed: dict[str, list[list[int]]] = {}
+        self._rule_id_cache: dict[tuple[str, str], list[list[int]]] = {}
         self._rule_row: tuple[np.ndarray, list[float]] | None = None
         self.factor_evaluations = 0
         _sum_mode()  # checked once per process, before any sentence is timed
@@ -182,7 +187,7 @@ class Grounder:
     def world_features(self, world: World) -> WorldFeatures:
         key = id(world)
         if key not in self._world_cache:
-            self._world_cache = {key: WorldFeatures(world)}
+            self._world_cache = {key: WorldFeatures(world, self._composed)}
         return self._world_cache[key]
 
     # -------------------------------------------------------------- one sentence
@@ -193,6 +198,16 @@ class Grounder:
         groundings of the phrases before it, so "it" can find its antecedent in the sentence."""
         t0 = time.perf_counter()
         evals0 = self.factor_evaluations
+        sent, best, reparse_ms = self._ground_sentence(sent, world, ctx, first, extra_sources)
+        phrases = best.groundings()
+        probs = {pid: dict(pp) for pid, pp in best.probs}
+        return SentenceResult(sent, phrases[sent.root.id], phrases, probs, best.logp,
+                              self.factor_evaluations - evals0, (time.perf_counter() - t0) * 1000 - reparse_ms)
+
+    def _ground_sentence(self, sent: Sentence, world: World, ctx: Context, first: bool,
+                         extra_sources: Sequence[Source]) -> tuple[Sentence, Hyp, float]:
+        """:meth:`ground_sentence`'s search: the repaired sentence, its root's best hypothesis and the repair's
+        parse time (ms)."""
         # "rigth", "ur", "pls" are read as "right", "your", "please", and the sentence is parsed again with
         # them (same text and spans): the result's phrases are those of the repaired parse. That second
         # parse is parsing: it is added to the sentence's parse_ms and left out of ground_ms.
@@ -212,11 +227,7 @@ class Grounder:
             hyps = self._search(sent, world, ctx, first, extra_sources, local, shared)
         else:
             hyps = first_pass
-        best = hyps[sent.root.id][0]
-        phrases = best.groundings()
-        probs = {pid: dict(pp) for pid, pp in best.probs}
-        return SentenceResult(sent, phrases[sent.root.id], phrases, probs, best.logp,
-                              self.factor_evaluations - evals0, (time.perf_counter() - t0) * 1000 - reparse_ms)
+        return sent, hyps[sent.root.id][0], reparse_ms
 
     def _search(self, sent: Sentence, world: World, ctx: Context, first: bool, extra_sources: Sequence[Source],
                 local: dict[str, list[Source]] | None, shared: "_Shared | None" = None) -> dict[str, list[Hyp]]:
@@ -294,15 +305,14 @@ class Grounder:
     def _phrase_info(self, sent: Sentence, views: dict[str, PhraseView], p, shared: "_Shared") -> tuple:
         """What a phrase's search needs that does not depend on its children's hypotheses."""
         view = views[p.id]
-        ling_ids, ranked, log_count = self._phrase_scores(view.ling)
+        ling_ids, _, log_count, row = self._phrase_entry(view.ling)
         plex = self._phrase_lexicon(view.content_words, shared)
         adm = self._admissible_cached(view, ling_ids, plex) if self.hierarchical else None
         if log_count is not None and adm is not None and adm.instruction is not None and p.parent is None:
             log_count = with_instruction_belief(log_count, adm.instruction)
         lc = None if log_count is None else [float(x) for x in log_count]
-        # The row as (the same) Python floats for the logits; the memo of logits by feature set.
-        return (view, (ranked, ranked.tolist()), lc, plex, adm, _source_plan(sent, views, p), _later_siblings(sent, p),
-                {})
+        # The memo of logits by feature set.
+        return (view, row, lc, plex, adm, _source_plan(sent, views, p), _later_siblings(sent, p), {})
 
     def _phrase_lexicon(self, words: tuple[str, ...], shared: "_Shared") -> PhraseLexicon:
         """A :class:`PhraseLexicon` of these words, shared by the sentence's phrases with the same words and by
@@ -310,13 +320,20 @@ class Grounder:
         and the world)."""
         plex = shared.lexicons.get(words)
         if plex is None:
-            plex = shared.lexicons[words] = PhraseLexicon(words, self.model.anchors, self.lexicon, self._lex_cache)
+            plex = shared.lexicons[words] = PhraseLexicon(words, self.model.anchors, self.lexicon, self._lex_cache,
+                                                         self._base_cache)
         return plex
 
     def _phrase_scores(self, ling: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         """The phrase's feature ids, its row ``W[L].sum(0)`` indexed by feature rank (:meth:`_sym_rank`) and its
         count log-probabilities, cached by its linguistic features (the arrays are shared: callers must not
         modify them)."""
+        return self._phrase_entry(ling)[:3]
+
+    def _phrase_entry(self, ling: tuple[str, ...]) -> tuple:
+        """:meth:`_phrase_scores` and the row for :func:`_ranked_logits_memo`: ``(row, values)``, its values the
+        same doubles in an ``array('d')`` (a copy of the buffer: a list of Python floats took 18 us per phrase
+        to make). Cached by the linguistic features, like the scores."""
         hit = self._phrase_cache.get(ling)
         if hit is None:
             if len(self._phrase_cache) > 4096:
@@ -325,7 +342,7 @@ class Grounder:
             # Position 0 stands for "no such feature" (never gathered): ranks start at 1.
             row = np.concatenate([[0.0], self.model.phrase_row(ling_ids)[self._sym_rank()[1]]])
             log_count = self.model.count_logprobs(ling_ids) if self.model.count_W is not None else None
-            hit = self._phrase_cache[ling] = (ling_ids, row, log_count)
+            hit = self._phrase_cache[ling] = (ling_ids, row, log_count, (row, array("d", row.tobytes())))
         return hit
 
     def _sym_rank(self) -> tuple[dict[str, int], np.ndarray]:
@@ -363,8 +380,8 @@ class Grounder:
 
     def _rule_logits(self, fam: str, rules: Sequence[str], ling_ids: np.ndarray, plex: PhraseLexicon) -> np.ndarray:
         """``model.rule_logits(ling_ids, [[f"rule={r}", f"rulefam={fam}"] + plex.features(r) for r in rules])``,
-        bit-identical: the same weights added left to right from the integer 0, with the ids of the two
-        fixed features looked up once per grounder and the phrase's row summed once per phrase."""
+        bit-identical: the same weights added left to right from the integer 0, with the feature ids looked up
+        once per family and words (:meth:`_rule_ids`) and the phrase's row summed once per phrase."""
         m = self.model
         if m.rule_W is None or m.rule_W.size == 0:
             return np.zeros(len(rules))
@@ -372,21 +389,32 @@ class Grounder:
             row = m.rule_W[ling_ids].sum(axis=0) if ling_ids.size else np.zeros(m.rule_W.shape[1])
             self._rule_row = (ling_ids, row.tolist())
         row = self._rule_row[1]
-        get = m.rule_sym.get
-        fixed = self._rule_fixed.get(fam)
-        if fixed is None:
-            fixed = self._rule_fixed[fam] = [[i for i in map(get, (f"rule={r}", f"rulefam={fam}")) if i is not None]
-                                             for r in rules]
         out = []
-        for r, ids in zip(rules, fixed):
+        for ids in self._rule_ids(fam, rules, plex):
             acc = 0
             for i in ids:
                 acc = acc + row[i]
-            for i in map(get, plex.features(r)):
-                if i is not None:
-                    acc = acc + row[i]
             out.append(acc)
         return np.array(out)
+
+    def _rule_ids(self, fam: str, rules: Sequence[str], plex: PhraseLexicon) -> list[list[int]]:
+        """Per rule of ``fam``: the ids of its known features in :meth:`_rule_logits`' order (the two fixed ones,
+        then the phrase's lexicon features of the rule), kept per family and words (what they depend on, with
+        the model): the phrases of every sentence with the same words share them (shared: callers must not
+        modify them)."""
+        key = (fam, plex.key)
+        out = self._rule_id_cache.get(key)
+        if out is None:
+            get = self.model.rule_sym.get
+            fixed = self._rule_fixed.get(fam)
+            if fixed is None:
+                fixed = self._rule_fixed[fam] = [[i for i in map(get, (f"rule={r}", f"rulefam={fam}"))
+                                                  if i is not None] for r in rules]
+            if len(self._rule_id_cache) > 50_000:
+                self._rule_id_cache.clear()
+            out = self._rule_id_cache[key] = [ids + [i for i in map(get, plex.features(r)) if i is not None]
+                                              for r, ids in zip(rules, fixed)]
+        return out
 
     # -------------------------------------------------------------- whole monologues
     def ground(self, parse: Parse, world: World) -> tuple[Groundings, list[SentenceResult]]:
@@ -438,7 +466,7 @@ def _ranked_logits(row: np.ndarray, rank_of: dict[str, int], cands: Sequence[Can
     return grouped_row_sums(row, [sorted(filter(None, map(get, c.feats))) for c in cands])
 
 
-def _ranked_logits_memo(row: tuple[np.ndarray, list[float]], rank_of: dict[str, int], cands: Sequence[Candidate],
+def _ranked_logits_memo(row: tuple[np.ndarray, Sequence[float]], rank_of: dict[str, int], cands: Sequence[Candidate],
                         memo: dict | None) -> list[float]:
     """``_ranked_logits(row[0], rank_of, cands).tolist()``. A candidate's logit is its known features' row values
     summed in rank order, whatever the other candidates (a row of the grouped sum is summed exactly as the same

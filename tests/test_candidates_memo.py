@@ -40,14 +40,15 @@ def _no_memos(monkeypatch):
         return clear
 
     def fresh_base(self):
-        self._base, self._by_key = {}, {}
+        self._base = {}
+        self._by_key.clear()  # shared with the other lexicons of the same words (the grounder's BaseFeatureCache)
 
     patches = [
         (cand.PhraseLexicon, "base_features", fresh_base),
         (cand.WorldFeatures, "satisfies", pop("_satisfies")),
         (cand.WorldFeatures, "set_member", pop("_members")),
         (cand.WorldFeatures, "set_size", pop("_set_sizes")),
-        (cand.WorldFeatures, "never_patterns", pop("_never")),
+        (cand.WorldFeatures, "never_patterns", lambda self: self._never.clear()),
         (cand.WorldFeatures, "context_info", lambda self: setattr(self, "_context", None)),
         (cand._ContextInfo, "object_part", lambda self: self._objects.clear()),
         (cand._ContextInfo, "other", lambda self: self._other.clear()),
@@ -58,7 +59,7 @@ def _no_memos(monkeypatch):
         (cand.Generator, "agreement", pop("_agreement_memo")),
     ]
     for name in ("action", "wrapped", "ref_relation", "region"):
-        patches.append((cand.WorldFeatures, name, pop("_symbols")))
+        patches.append((cand.WorldFeatures, name, lambda self: self._symbols.clear()))
     for cls, name, clear in patches:
         monkeypatch.setattr(cls, name, _forget_after(cls, name, clear))
 
