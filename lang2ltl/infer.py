@@ -22,14 +22,16 @@ log-probability; the beam width bounds them per phrase.
 """
 from __future__ import annotations
 
+import contextlib
 import functools
+import gc
 import heapq
 import itertools
 import math
 import time
 from array import array
 from dataclasses import dataclass, field, replace
-from typing import Iterable, Sequence
+from typing import Iterable, Iterator, Sequence
 
 import numpy as np
 
@@ -198,7 +200,8 @@ class Grounder:
         groundings of the phrases before it, so "it" can find its antecedent in the sentence."""
         t0 = time.perf_counter()
         evals0 = self.factor_evaluations
-        sent, best, reparse_ms = self._ground_sentence(sent, world, ctx, first, extra_sources)
+        with _fewer_young_collections():
+            sent, best, reparse_ms = self._ground_sentence(sent, world, ctx, first, extra_sources)
         phrases = best.groundings()
         probs = {pid: dict(pp) for pid, pp in best.probs}
         return SentenceResult(sent, phrases[sent.root.id], phrases, probs, best.logp,
@@ -545,6 +548,35 @@ def _sum_mode() -> str:
         if got != ref or math.copysign(1.0, got) != math.copysign(1.0, ref):
             python = False
     return "python" if python else "numpy"
+
+
+#: Container allocations between young-generation collections while a sentence is grounded (CPython's default
+#: is 700). Generation makes millions of short-lived candidates, feature sets and tuples: with the default, most
+#: young collections free almost nothing, and the live temporaries they promote bring the (whole-heap) full
+#: collections sooner. On the corpus speed workload (hmdcg) this took 10-20% off the CPU time.
+GC_YOUNG_THRESHOLD = 10_000
+_gc_depth = 0
+
+
+@contextlib.contextmanager
+def _fewer_young_collections() -> Iterator[None]:
+    """Raise the young generation's threshold to :data:`GC_YOUNG_THRESHOLD` for the duration (unless the
+    collector is off, or already set higher, or an enclosing use did it), then collect the young generation
+    (inside the caller's timing: the work put off is not left to whoever allocates next) and restore the
+    thresholds."""
+    global _gc_depth
+    old = gc.get_threshold()
+    raised = _gc_depth == 0 and gc.isenabled() and 0 < old[0] < GC_YOUNG_THRESHOLD
+    if raised:
+        gc.set_threshold(GC_YOUNG_THRESHOLD, *old[1:])
+    _gc_depth += 1
+    try:
+        yield
+    finally:
+        _gc_depth -= 1
+        if raised:
+            gc.collect(0)
+            gc.set_threshold(*old)
 
 
 def _neg_logp(entry: tuple) -> float:
