@@ -82,15 +82,15 @@ class Candidate:
 
 # --------------------------------------------------------------------------- world facts
 class ComposedSymbols:
-    """Composed symbols and safety patterns by their parts, for every world that shares it (one grounder's):
-    they are values that do not depend on the world, and every corpus monologue has its own world, where
-    the candidates rebuilt the same few thousand symbols each time."""
+    """Composed symbols by their parts, for every world that shares it (one grounder's): they are values that
+    do not depend on the world, and every corpus monologue has its own world, where the candidates rebuilt
+    the same few thousand symbols each time. (The safety patterns stay per world: kept for every world, their
+    lists and tuples made the full garbage collections walk a quarter of a million more objects.)"""
 
     def __init__(self) -> None:
-        #: :meth:`WorldFeatures.action`, ``wrapped``, ``ref_relation`` and ``region`` by their arguments.
+        #: :meth:`WorldFeatures.action`, ``wrapped``, ``ref_relation``, ``region``, ``with_arg`` and ``symbol``
+        #: by their arguments.
         self.symbols: dict[tuple, Symbol] = {}
-        #: :meth:`WorldFeatures.never_patterns` by their arguments.
-        self.never: dict[tuple, list] = {}
 
 
 class WorldFeatures:
@@ -102,7 +102,7 @@ class WorldFeatures:
         self.space = SymbolSpace(world)
         composed = composed if composed is not None else ComposedSymbols()
         self._symbols = composed.symbols
-        self._never = composed.never
+        self._never: dict[tuple, list] = {}
 
     @cached_property
     def object_feats(self) -> dict[str, tuple[str, ...]]:
@@ -291,13 +291,13 @@ class WorldFeatures:
         if out is None:
             if len(self._never) > 4096:
                 self._never.clear()
-            out = self._never[key] = [(p, f, Symbol("never", (("rule", p),))) for p, f in _never_patterns(objs, regs, arms)]
+            out = self._never[key] = [(p, f, self.wrapped("never", p)) for p, f in _never_patterns(objs, regs, arms, self)]
         return out
 
     # Composed symbols, made once (per world or per :class:`ComposedSymbols`): the candidates of every child
     # combination rebuild the same ones (a symbol is immutable; one object per value also makes the later lookups
     # cheaper).
-    def action(self, kind: str, obj: Symbol, reg: Symbol | None, arm: str | None) -> Symbol:
+    def action(self, kind: str, obj: Symbol | None, reg: Symbol | None, arm: str | None) -> Symbol:
         """``Symbol.make(kind, object=obj, region=reg, arm=arm)``."""
         key = (kind, obj, reg, arm)
         out = self._symbols.get(key)
@@ -327,6 +327,22 @@ class WorldFeatures:
         out = self._symbols.get(key)
         if out is None:
             out = self._intern(key, region_sym(kind, ref_id))
+        return out
+
+    def with_arg(self, sym: Symbol, name: str, value: Symbol) -> Symbol:
+        """``sym.replace(**{name: value})``."""
+        key = ("with", sym, name, value)
+        out = self._symbols.get(key)
+        if out is None:
+            out = self._intern(key, sym.replace(**{name: value}))
+        return out
+
+    def symbol(self, kind: str, args: tuple[tuple[str, Symbol], ...]) -> Symbol:
+        """``Symbol(kind, args)``."""
+        key = ("symbol", kind, args)
+        out = self._symbols.get(key)
+        if out is None:
+            out = self._intern(key, Symbol(kind, args))
         return out
 
     def _intern(self, key: tuple, sym: Symbol) -> Symbol:
@@ -500,17 +516,18 @@ class BaseFeatureCache:
 
     def __init__(self, limit: int = 4096):
         self.limit = limit
-        self._by_words: dict[str, dict[tuple, frozenset[str]]] = {}
+        self._by_words: dict[str, tuple[dict[tuple, frozenset[str]], dict[Symbol, frozenset[str]]]] = {}
         self._values: dict[frozenset[str], frozenset[str]] = {}
 
-    def for_words(self, key: str) -> dict[tuple, frozenset[str]]:
-        """The base features by :func:`_base_key` of the words ``key`` (:attr:`PhraseLexicon.key`)."""
+    def for_words(self, key: str) -> tuple[dict[tuple, frozenset[str]], dict[Symbol, frozenset[str]]]:
+        """The base features of the words ``key`` (:attr:`PhraseLexicon.key`) by :func:`_base_key`, and by symbol
+        for the symbols other than objects (whose base features do not depend on the world)."""
         out = self._by_words.get(key)
         if out is None:
             if len(self._by_words) >= self.limit:
                 self._by_words.clear()
                 self._values.clear()
-            out = self._by_words[key] = {}
+            out = self._by_words[key] = ({}, {})
         return out
 
     def intern(self, feats: frozenset[str]) -> frozenset[str]:
@@ -530,9 +547,12 @@ class PhraseLexicon:
         self._base: dict[Symbol, frozenset[str]] = {}
         self._base_world: World | None = None
         self._base_cache = base_cache
-        #: Base features by :func:`_base_key` (which includes an object's type and colour: no world needed),
-        #: shared with the other lexicons of the same words through ``base_cache``.
-        self._by_key: dict[tuple, frozenset[str]] = {} if base_cache is None else base_cache.for_words(self.key)
+        #: Base features by :func:`_base_key` (which includes an object's type and colour: no world needed) and,
+        #: for symbols other than objects, by symbol: shared with the other lexicons of the same words through
+        #: ``base_cache``.
+        self._by_key: dict[tuple, frozenset[str]]
+        self._by_symbol: dict[Symbol, frozenset[str]]
+        self._by_key, self._by_symbol = ({}, {}) if base_cache is None else base_cache.for_words(self.key)
         self.anchors = anchors
         self.lexicon = lexicon
         self.cache = cache
@@ -552,12 +572,18 @@ class PhraseLexicon:
     def base_features(self, sym: Symbol, world: World) -> frozenset[str]:
         """A new candidate's own features: its kind and group and the learned-lexicon features of its
         properties (an object's type and colour from ``world``). Kept per symbol for this phrase (the
-        candidates of every child combination share most symbols) and per :func:`_base_key` (what they depend
-        on: composed symbols of the same kind share them). Shared: callers must not modify it."""
+        candidates of every child combination share most symbols), per :func:`_base_key` (what they depend
+        on: composed symbols of the same kind share them) and, but for objects, per symbol for every phrase of
+        the same words (through the :class:`BaseFeatureCache`). Shared: callers must not modify it."""
         if world is not self._base_world:
             self._base, self._base_world = {}, world
         out = self._base.get(sym)
         if out is None:
+            world_free = sym.kind != "object"  # only an object's base features depend on the world
+            out = self._by_symbol.get(sym) if world_free else None
+            if out is not None:
+                self._base[sym] = out
+                return out
             key = _base_key(sym, world)
             out = self._by_key.get(key)
             if out is None:
@@ -572,6 +598,10 @@ class PhraseLexicon:
                 if self._base_cache is not None:
                     out = self._base_cache.intern(out)
                 self._by_key[key] = out
+            if world_free:
+                if len(self._by_symbol) > 4096:
+                    self._by_symbol.clear()
+                self._by_symbol[sym] = out
             self._base[sym] = out
         return out
 
@@ -835,19 +865,19 @@ class Generator:
                 continue
             add(base, self.set_features(base))
             for x in sib_rels:  # "everything [on the right]" with the PP under the verb
-                sym = base.replace(rel=x.symbol)
+                sym = wf.with_arg(base, "rel", x.symbol)
                 add(sym, self.set_features(sym) + ["set:rel_sibling", f"set:sib_first={x.first}"])
             for x in sib_objs:  # "everything [except the blue block]"
                 if x.symbol != base:
-                    sym = base.replace(except_=x.symbol)
+                    sym = wf.with_arg(base, "except_", x.symbol)
                     add(sym, self.set_features(sym) + ["set:exc_sibling", f"set:sib_first={x.first}"])
             for r in rels:
-                sym = base.replace(rel=r.symbol)
+                sym = wf.with_arg(base, "rel", r.symbol)
                 add(sym, self.set_features(sym), {"rel": r})
             for e in excs:
                 if e.symbol == base:
                     continue
-                sym = base.replace(except_=e.symbol)
+                sym = wf.with_arg(base, "except_", e.symbol)
                 add(sym, self.set_features(sym), {"except": e})
             add(rest, rest_feats)
         for sym, d in self.recent.items():  # earlier groups: "them"
@@ -1227,13 +1257,13 @@ class Generator:
                         feats.append("wrap:sense_same_obj")
                 self.add(self.wf.wrapped(w, sym), base + feats)
             for st in states:
-                self.add(Symbol("until", (("rule", sym), ("state", st.symbol))),
+                self.add(self.wf.symbol("until", (("rule", sym), ("state", st.symbol))),
                          base + ["until:plain", f"until:{how}"])
         for pattern, feats, never in self._never_patterns():
             base = self._inner_feats(pattern)
             self.add(never, base + feats)
             for st in states:
-                self.add(Symbol("until", (("rule", never), ("state", st.symbol))),
+                self.add(self.wf.symbol("until", (("rule", never), ("state", st.symbol))),
                          base + ["until:never"] + feats)
         # sequences between own actions and lifted instructions (conjoined VPs, before/after clauses)
         firsts = [(c.symbol, "own", None) for c in own] + [(s.symbol, "lift", s) for s in lifted]
@@ -1250,15 +1280,16 @@ class Generator:
             if _first_arg(x, "object") is not None and _first_arg(x, "object") == _first_arg(y, "object"):
                 feats.append("seq:same_obj")
             base = sorted(set(self._inner_feats(x)) | set(self._inner_feats(y)))
-            self.add(Symbol("sequence", (("first", x), ("then", y))), base + feats)
+            self.add(self.wf.symbol("sequence", (("first", x), ("then", y))), base + feats)
         # triggers and states for subordinate clauses
         for s in self.desc:
             if s.symbol.group in (OBJECT, SET) and s.symbol.kind not in ("table",) and s.depth <= 2:
                 if s.symbol.kind == "object" and not self.world.get(s.symbol.id).is_cube:
                     continue
-                self.add(Symbol("sense", (("object", s.symbol),)), [f"sense:{s.symbol.group}", f"sense:d{s.depth}"])
+                self.add(self.wf.symbol("sense", (("object", s.symbol),)),
+                         [f"sense:{s.symbol.group}", f"sense:d{s.depth}"])
                 for r in self.of_group(REGION, max_depth=3):
-                    self.add(Symbol("state", (("object", s.symbol), ("region", r.symbol))),
+                    self.add(self.wf.symbol("state", (("object", s.symbol), ("region", r.symbol))),
                              ["state:o_before_r" if s.span[1] <= r.span[0] else "state:o_after_r"])
 
     def _inner_feats(self, sym: Symbol) -> list[str]:
@@ -1293,27 +1324,28 @@ class Generator:
         return self.wf.never_patterns(objs, tuple(regs), arms)
 
 
-def _never_patterns(objs: Sequence[Symbol], regs: Sequence[Symbol], arms: Sequence[Symbol]) -> list[tuple[Symbol, list[str]]]:
-    """:meth:`Generator.never_patterns` from the symbols of the phrase's objects, regions and arms."""
+def _never_patterns(objs: Sequence[Symbol], regs: Sequence[Symbol], arms: Sequence[Symbol],
+                    wf: WorldFeatures) -> list[tuple[Symbol, list[str]]]:
+    """:meth:`Generator.never_patterns` from the symbols of the phrase's objects, regions and arms (the actions
+    made by ``wf.action``: ``Symbol.make(kind, object=o, region=r, arm=a)``, kept)."""
     out: list[tuple[Symbol, list[str]]] = []
+    action = wf.action
     for o in objs:
-        out.append((Symbol.make("pick", object=o), ["nev:pick", f"nev:o_{o.group}"]))
-        out.append((Symbol.make("place", object=o), ["nev:place_o", f"nev:o_{o.group}"]))
+        out.append((action("pick", o, None, None), ["nev:pick", f"nev:o_{o.group}"]))
+        out.append((action("place", o, None, None), ["nev:place_o", f"nev:o_{o.group}"]))
         for r in regs:
             if isinstance(r.get("ref"), Symbol) and r["ref"] == o:
                 continue
-            out.append((Symbol.make("place", object=o, region=r),
-                        ["nev:place_or", f"nev:r_{r.kind}", f"nev:o_{o.group}"]))
-        out.append((Symbol.make("place", object=o, region=region_sym("on", TABLE)),
-                    ["nev:place_table"]))
+            out.append((action("place", o, r, None), ["nev:place_or", f"nev:r_{r.kind}", f"nev:o_{o.group}"]))
+        out.append((action("place", o, wf.region("on", TABLE), None), ["nev:place_table"]))
     for r in regs:
-        out.append((Symbol.make("place", region=r), ["nev:place_r", f"nev:r_{r.kind}"]))
+        out.append((action("place", None, r, None), ["nev:place_r", f"nev:r_{r.kind}"]))
     for a in arms:
         out.append((a, ["nev:arm"]))
         other = "right" if a.get("arm") == "left" else "left"
         out.append((arm_sym(other), ["nev:other_arm"]))  # "use only your left hand"
         for o in objs:  # "don't touch the blue ones with your left hand"
-            out.append((Symbol.make("pick", object=o, arm=a.get("arm")), ["nev:pick_arm"]))
+            out.append((action("pick", o, None, a.get("arm")), ["nev:pick_arm"]))
     return out
 
 

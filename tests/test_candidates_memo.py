@@ -42,6 +42,7 @@ def _no_memos(monkeypatch):
     def fresh_base(self):
         self._base = {}
         self._by_key.clear()  # shared with the other lexicons of the same words (the grounder's BaseFeatureCache)
+        self._by_symbol.clear()
 
     patches = [
         (cand.PhraseLexicon, "base_features", fresh_base),
@@ -58,7 +59,7 @@ def _no_memos(monkeypatch):
         (cand.Generator, "_walked", pop("_walk_memo")),
         (cand.Generator, "agreement", pop("_agreement_memo")),
     ]
-    for name in ("action", "wrapped", "ref_relation", "region"):
+    for name in ("action", "wrapped", "ref_relation", "region", "with_arg", "symbol"):
         patches.append((cand.WorldFeatures, name, lambda self: self._symbols.clear()))
     for cls, name, clear in patches:
         monkeypatch.setattr(cls, name, _forget_after(cls, name, clear))
