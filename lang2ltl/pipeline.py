@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import logging
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Sequence
 
 from ltl.check import check_controller
@@ -82,6 +82,13 @@ def instructions_of(roots: Sequence[frozenset[Symbol]], texts: Sequence[str]) ->
     return run_discourse(roots, texts)[-1].instructions
 
 
+def unresolved_notes(ctx: Context, texts: Sequence[str]) -> list[str]:
+    """A line per correction or cancellation that found nothing to act on, so the speaker sees
+    that "I meant on the blue one" changed nothing rather than guessing what it did."""
+    return [f"[s{i}] ignored: \"{texts[i] if i < len(texts) else ''}\" corrects or cancels nothing said before it"
+            for i in ctx.unresolved]
+
+
 def phrase_index(groundings: Groundings) -> dict[Symbol, str]:
     """Symbol -> the text of the smallest phrase grounded to it (for messages about missing objects)."""
     out: dict[Symbol, str] = {}
@@ -108,8 +115,11 @@ def evaluate(world: World, roots: Sequence[frozenset[Symbol]], texts: Sequence[s
     in the outcome (``realizable=False`` with the conflicting sentences).
     """
     t = time.perf_counter()
-    instructions = instructions_of(roots, texts)
+    final = run_discourse(roots, texts)[-1]
+    instructions = final.instructions
     task = build_task(world, instructions, phrases, dict(enumerate(texts)))
+    if final.unresolved:
+        task = replace(task, notes=task.notes + tuple(unresolved_notes(final, texts)))
     compile_ms = (time.perf_counter() - t) * 1000
     out = solve_task(task, max_losses=max_losses, check=check, execute=execute, instructions=instructions)
     out.timings["compile_ms"] = out.timings.get("compile_ms", 0.0) + compile_ms

@@ -167,3 +167,11 @@ def test_compile_cli_writes_checkable_outputs(tmp_path):
     g.write_text('{"sentences": [{"root": ["place(object=b2, region=in(right_bin), arm=left)"]}]}')
     res = subprocess.run(cli + ["compile", str(world), str(g)], capture_output=True, text=True)
     assert res.returncode == 4 and "left arm cannot reach b2" in res.stderr and "Traceback" not in res.stderr
+
+
+def test_a_correction_that_changes_nothing_is_reported_in_the_notes():
+    # "Leave the blue one alone. Sorry, I meant on the yellow one."
+    out = _run(SORT, [["never(pick(b1))"], ["correct(region=on(y1))"]])
+    assert out.realizable
+    assert any(n.startswith("[s1] ignored:") for n in out.to_json()["notes"])
+    assert not any("ignored" in n for n in _run(SORT, [["place(r1, in(left_bin))"], ["correct(region=on(y1))"]]).task.notes)
