@@ -11,8 +11,9 @@ so a run-on grounded as one sentence loses most of its meaning.
 :class:`Segmenter` decides, at every gap between two whitespace-separated
 tokens, whether a new sentence starts there. It is a logistic model over binary
 features of the gap: the words and tags on both sides, punctuation before it,
-spaCy's own boundary, which dependency arcs of spaCy's parse of the whole text
-cross it, and how far it is from the ends of the text. The weights are learned
+how carefully the text is written, spaCy's own boundary, which dependency arcs
+of spaCy's parse of the whole text cross it, and what the sentence it would end
+already holds (words, a verb) and how much text follows. The weights are learned
 from the corpus's segmentation by L2-regularised maximum likelihood (L-BFGS).
 """
 from __future__ import annotations
@@ -47,15 +48,30 @@ def gaps(doc) -> list[int]:
             if doc[i - 1].whitespace_ and not doc[i].is_punct and not doc[i].is_space]
 
 
-def _crossing(doc) -> tuple[list[set[str]], list[set[str]], list[int]]:
-    """Per token index i: labels of arcs from a word left of the gap before i to a head right of
-    it, labels of arcs from a word at or right of the gap to a head left of it, and how many arcs
-    cross it."""
+@dataclass(frozen=True)
+class _Layout:
+    """What every gap of one doc reads, computed once per doc. Per token index i (the gap before
+    token i): ``rightward[i]``/``leftward[i]`` are the labels of arcs from a word left of the gap to
+    a head right of it, and from a word at or right of it to a head left of it; ``crossing[i]``
+    counts the arcs over it; ``words[i]`` and ``verbs[i]`` count the words (not punctuation) and
+    verbs before it."""
+
+    rightward: list[set[str]]
+    leftward: list[set[str]]
+    crossing: list[int]
+    words: list[int]
+    verbs: list[int]
+
+
+def _layout(doc) -> _Layout:
     n = len(doc)
     rightward: list[set[str]] = [set() for _ in range(n + 1)]
     leftward: list[set[str]] = [set() for _ in range(n + 1)]
     diff = [0] * (n + 2)
+    words, verbs = [0], [0]
     for t in doc:
+        words.append(words[-1] + (not t.is_punct))
+        verbs.append(verbs[-1] + (t.pos_ in _VERBS))
         h = t.head.i
         if h == t.i or t.is_punct:
             continue
@@ -65,48 +81,48 @@ def _crossing(doc) -> tuple[list[set[str]], list[set[str]], list[int]]:
         side = rightward if t.i < h else leftward
         for g in range(lo + 1, hi + 1):
             side[g].add(t.dep_)
-    count, run = [], 0
+    crossing, run = [], 0
     for i in range(n + 1):
         run += diff[i]
-        count.append(run)
-    return rightward, leftward, count
+        crossing.append(run)
+    return _Layout(rightward, leftward, crossing, words, verbs)
 
 
-def gap_features(doc, i: int, style: str, cross=None, last: int = 0) -> list[str]:
+def gap_features(doc, i: int, style: str, layout: _Layout | None = None, last: int = 0) -> list[str]:
     """Binary features of the gap before token ``i`` of ``doc`` (a spaCy ``Doc`` of the whole text).
     ``style``: how carefully the text is written (:func:`writing_style`), which changes what an
-    unmarked gap means. ``last``: where the sentence that the gap would end
-    starts (the previous boundary), so a boundary can depend on what that sentence already holds."""
-    rightward, leftward, count = cross if cross is not None else _crossing(doc)
+    unmarked gap means. ``layout``: :func:`_layout` of ``doc`` (computed when not given). ``last``:
+    where the sentence that the gap would end starts (the previous boundary), so a boundary can
+    depend on what that sentence already holds."""
+    lay = layout if layout is not None else _layout(doc)
     t, prev = doc[i], doc[i - 1]
     nxt = doc[i + 1] if i + 1 < len(doc) else None
     w, pw = t.lower_, prev.lower_
     nw = nxt.lower_ if nxt is not None else "</s>"
-    mode = style
-    f = ["bias", f"mode={mode}", f"w={w}", f"pw={pw}", f"nw={nw}", f"p={t.pos_}", f"pp={prev.pos_}",
+    f = ["bias", f"mode={style}", f"w={w}", f"pw={pw}", f"nw={nw}", f"p={t.pos_}", f"pp={prev.pos_}",
          f"np={nxt.pos_ if nxt is not None else '</s>'}", f"pw|w={pw}|{w}", f"w|nw={w}|{nw}",
-         f"pp|p={prev.pos_}|{t.pos_}", f"p|dep={t.pos_}|{t.dep_}", f"cross={_bucket(count[i])}",
-         f"{mode}|w={w}", f"{mode}|pp|p={prev.pos_}|{t.pos_}"]
+         f"pp|p={prev.pos_}|{t.pos_}", f"p|dep={t.pos_}|{t.dep_}", f"cross={_bucket(lay.crossing[i])}",
+         f"{style}|w={w}", f"{style}|pp|p={prev.pos_}|{t.pos_}"]
     if prev.text in _END_PUNCT:
         f.append("prev_end")
     elif prev.text == ",":
-        f += ["prev_comma", f"prev_comma|w={w}", f"{mode}|prev_comma"]
+        f += ["prev_comma", f"prev_comma|w={w}", f"{style}|prev_comma"]
     else:
-        f.append(f"{mode}|no_punct")
+        f.append(f"{style}|no_punct")
     if t.is_sent_start:
         f.append("spacy_start")
-        f.append(f"{mode}|spacy_start")
+        f.append(f"{style}|spacy_start")
     if t.head.i >= i and t.left_edge.i == i:
         f.append("opens_subtree")
-    for dep in rightward[i]:
+    for dep in lay.rightward[i]:
         f.append(f"xr={dep}")
-    for dep in leftward[i]:
+    for dep in lay.leftward[i]:
         f.append(f"xl={dep}")
-    since = [x for x in doc[last:i] if not x.is_punct]
-    after = sum(1 for x in doc[i:] if not x.is_punct)
-    verb_since = any(x.pos_ in _VERBS for x in since)
-    verb_ahead = any(x.pos_ in _VERBS for x in doc[i:i + 6])
-    f += [f"since={_bucket(len(since))}", f"after={_bucket(after)}",
+    since = lay.words[i] - lay.words[last]
+    after = lay.words[-1] - lay.words[i]
+    verb_since = lay.verbs[i] > lay.verbs[last]
+    verb_ahead = lay.verbs[min(i + 6, len(doc))] > lay.verbs[i]
+    f += [f"since={_bucket(since)}", f"after={_bucket(after)}",
           f"verbs={'y' if verb_since else 'n'}{'y' if verb_ahead else 'n'}",
           f"verbs|w={'y' if verb_since else 'n'}|{w}"]
     return f
@@ -136,11 +152,10 @@ class Segmenter:
 
     def starts(self, doc) -> list[int]:
         """Token indices where a sentence starts (token 0 always does)."""
-        style = writing_style(doc)
-        cross = _crossing(doc)
+        style, layout = writing_style(doc), _layout(doc)
         out = [0]
         for i in gaps(doc):
-            z = sum(self.weights.get(f, 0.0) for f in gap_features(doc, i, style, cross, out[-1]))
+            z = sum(self.weights.get(f, 0.0) for f in gap_features(doc, i, style, layout, out[-1]))
             if z > 0.0:
                 out.append(i)
         return out
@@ -185,11 +200,10 @@ def labelled_gaps(nlp, texts_and_starts: Iterable[tuple[str, Sequence[int]]]
     items = list(texts_and_starts)
     for (text, starts), doc in zip(items, nlp.pipe(t for t, _ in items)):
         starts = set(starts)
-        style = writing_style(doc)
-        cross = _crossing(doc)
+        style, layout = writing_style(doc), _layout(doc)
         last = 0  # the gold previous boundary (teacher forcing)
         for i in gaps(doc):
-            feats.append(gap_features(doc, i, style, cross, last))
+            feats.append(gap_features(doc, i, style, layout, last))
             labels.append(1 if doc[i].idx in starts else 0)
             if labels[-1]:
                 last = i

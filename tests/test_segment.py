@@ -4,7 +4,7 @@ from types import SimpleNamespace
 import pytest
 
 from lang2ltl.parse import SPACY, Parser, default_segmenter
-from lang2ltl.segment import Segmenter, _crossing, boundary_scores, gap_features, gaps, train_segmenter
+from lang2ltl.segment import Segmenter, _layout, boundary_scores, gap_features, gaps, train_segmenter
 
 
 @pytest.fixture(scope="module")
@@ -31,7 +31,7 @@ def test_gap_features_see_punctuation_spacy_and_crossing_arcs(parser):
     j = next(t.i for t in doc if t.text == "red")
     g = gap_features(doc, j, "P")
     assert "prev_end" not in g and any(x.startswith("xr=") for x in g)
-    assert _crossing(doc)[2][j] >= 1
+    assert _layout(doc).crossing[j] >= 1
 
 
 def test_gaps_are_word_starts_after_whitespace(parser):
