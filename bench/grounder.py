@@ -101,7 +101,7 @@ def accuracy(entries, grounder) -> None:
 # --------------------------------------------------------------------------- segmentation
 def segmentation(entries) -> None:
     """The learned segmenter against spaCy's sentence boundaries, and what each does to outcomes."""
-    from lang2ltl.evaluate import _self_segmented
+    from lang2ltl.evaluate import self_segmented
     from lang2ltl.parse import SPACY
     from lang2ltl.segment import boundary_scores
     section("Sentence segmentation: learned segmenter against spaCy")
@@ -113,8 +113,8 @@ def segmentation(entries) -> None:
         es = split_entries(entries, name)
         gold = [[tuple(s.span) for s in e.sentences] for e in es]
         for label, p in (("spaCy", spacy_p), ("learned", learned_p)):
-            b = boundary_scores([p._segment(e.text) for e in es], gold)
-            fs = sum(_self_segmented(grounder, p, e, e.world(), [True] * len(e.sentences), True)[1] for e in es)
+            b = boundary_scores([p.segment(e.text) for e in es], gold)
+            fs = sum(self_segmented(grounder, p, e, e.world(), [True] * len(e.sentences), True)[1] for e in es)
             res[f"{name}/{label}"] = {**b, "final_state": fs / len(es)}
             rows.append([name + (" (in training)" if name == "dev" else ""), label, len(es), pct(b["precision"]),
                          pct(b["recall"]), f"{b['f1']:.3f}", pct(b["exact"]), pct(fs / len(es))])

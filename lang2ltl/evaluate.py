@@ -139,8 +139,8 @@ def evaluate_entries(grounder: Grounder, entries: Sequence, parser: Parser | Non
             texts = [e.sentence_text(i) for i in range(len(e.sentences))]
             fs_ok += outcome_matches(e, world, [r.root for r in results], texts)
         if spacy_segmentation:
-            spacy_ok += _self_segmented(grounder, spacy_parser, e, world, counted, False)[0]
-            ok, fs = _self_segmented(grounder, parser, e, world, counted, outcomes)
+            spacy_ok += self_segmented(grounder, spacy_parser, e, world, counted, False)[0]
+            ok, fs = self_segmented(grounder, parser, e, world, counted, outcomes)
             own_ok += ok
             own_fs += fs
         rep.monologues += 1
@@ -162,7 +162,7 @@ def evaluate_entries(grounder: Grounder, entries: Sequence, parser: Parser | Non
     return rep
 
 
-def _self_segmented(grounder: Grounder, parser: Parser, entry, world, counted: Sequence[bool],
+def self_segmented(grounder: Grounder, parser: Parser, entry, world, counted: Sequence[bool],
                     outcomes: bool) -> tuple[int, bool]:
     """Sentences right when ``parser`` segments the text itself (a gold sentence must map to one
     predicted one; only the gold sentences marked in ``counted`` are scored), and whether the

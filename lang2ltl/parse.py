@@ -217,7 +217,7 @@ class Parser:
         check_text(text)
         t0 = time.perf_counter()
         if sentences is None:
-            spans = self._segment(text)
+            spans = self.segment(text)
         else:
             spans = [tuple(s) for s in sentences]
             _check_spans(text, spans)
@@ -269,7 +269,8 @@ class Parser:
         out = _convert(sent.index, None, sent.span[0], sent.span[1], doc, 0.0, (starts, ends, sent.text))
         return _with_time(out, sent.parse_ms + (time.perf_counter() - t0) * 1000)
 
-    def _segment(self, text: str) -> list[tuple[int, int]]:
+    def segment(self, text: str) -> list[tuple[int, int]]:
+        """Character spans ``[start, end)`` of the sentences of ``text``, by the segmenter (or spaCy)."""
         doc = self.nlp(text)
         if self.segmenter is not None:
             return self.segmenter.spans(doc)
@@ -352,14 +353,17 @@ def _convert(index: int, text: str | None, start: int, end: int, doc, parse_ms: 
     """The phrase tree of one parsed sentence. ``offsets`` (for :meth:`Parser.reparse`) maps the parsed
     string's character positions back to the original text: (token starts, token ends, sentence text)."""
     if offsets is None:
-        tokens = tuple(Token(t.i, t.text, t.lemma_.lower() if t.lemma_ else t.lower_, t.pos_, t.tag_, t.dep_,
-                             t.head.i, start + t.idx, start + t.idx + len(t.text)) for t in doc)
         said = text[start:end]
+
+        def span(t) -> tuple[int, int]:
+            return start + t.idx, start + t.idx + len(t.text)
     else:
         starts, ends, said = offsets
-        tokens = tuple(Token(t.i, t.text, t.lemma_.lower() if t.lemma_ else t.lower_, t.pos_, t.tag_, t.dep_,
-                             t.head.i, starts[min(t.idx, len(starts) - 1)], ends[t.idx + len(t.text)])
-                       for t in doc)
+
+        def span(t) -> tuple[int, int]:
+            return starts[min(t.idx, len(starts) - 1)], ends[t.idx + len(t.text)]
+    tokens = tuple(Token(t.i, t.text, t.lemma_.lower() if t.lemma_ else t.lower_, t.pos_, t.tag_, t.dep_,
+                         t.head.i, *span(t)) for t in doc)
     roots = [t for t in doc if t.head.i == t.i and not t.is_space]
     phrases: list[dict[str, Any]] = []
 

@@ -54,7 +54,7 @@ def test_training_learns_run_on_boundaries_from_examples(parser):
     doc = parser.nlp("pick up the purple cube then put it on the orange one dont touch the others")
     got = [doc.text[a:b] for a, b in seg.spans(doc)]
     assert got == ["pick up the purple cube", "then put it on the orange one", "dont touch the others"]
-    spacy_spans = Parser(parser.nlp, SPACY)._segment(doc.text)
+    spacy_spans = Parser(parser.nlp, SPACY).segment(doc.text)
     assert len(spacy_spans) < 3
 
 
@@ -88,8 +88,8 @@ def test_shipped_segmenter_beats_spacy_on_the_test_split(parser):
     entries = [e for e in load_corpus(None) if e.id in test]
     gold = [[tuple(s.span) for s in e.sentences] for e in entries]
     spacy_parser = Parser(parser.nlp, SPACY)
-    learned = boundary_scores([parser._segment(e.text) for e in entries], gold)
-    spacy = boundary_scores([spacy_parser._segment(e.text) for e in entries], gold)
+    learned = boundary_scores([parser.segment(e.text) for e in entries], gold)
+    spacy = boundary_scores([spacy_parser.segment(e.text) for e in entries], gold)
     assert learned["f1"] >= 0.88 and learned["f1"] > spacy["f1"]
     assert learned["exact"] > spacy["exact"]
 
