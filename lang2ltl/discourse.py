@@ -13,9 +13,9 @@ takes the union of contradictory groundings:
   instead", "I meant the right bin") replaces those parts of the instruction it
   is about (one it changes, from the most recent sentence that has one, sharing
   the most cubes with it; a correction that changes nothing is recorded as
-  unresolved) and keeps the rest (a corrected object or arm
-  also reaches the other instructions of that sentence about the same cube:
-  "take it and put it in the bin"); the corrected instruction becomes the context.
+  unresolved) and keeps the rest (a corrected object or arm also reaches the
+  other instructions of that sentence about the same cube: "take it and put it
+  in the bin"); the corrected instruction becomes the context.
 
 The grounder uses the context for anaphora features; the compiler uses the
 final context's instructions. Both call :func:`advance`, so they agree.
@@ -122,15 +122,11 @@ def advance(ctx: Context, index: int, root: Iterable[Symbol], text: str = "",
         return advance(ctx, index, rest, text, named) if rest else ctx
     corrections = [s for s in root if s.kind == "correct"]
     if corrections:
-        if not ctx.instructions:
-            return replace(ctx, sentences_seen=seen, unresolved=ctx.unresolved + (index,), named=said)
         t = correction_target(ctx.instructions, corrections)
         if t is None:
             return replace(ctx, sentences_seen=seen, unresolved=ctx.unresolved + (index,), named=said)
         target = ctx.instructions[t]
-        fixed = target.symbol
-        for c in sorted(corrections, key=str):
-            fixed = apply_correction(fixed, c)
+        fixed = apply_corrections(target.symbol, corrections)
         # "Take the red one and put it in the bin. Oops, the front one": the pick of the same sentence
         # moves to the corrected cube too (and to the corrected arm), never to the corrected region.
         old_obj = _first_object(target.symbol)
@@ -141,10 +137,8 @@ def advance(ctx: Context, index: int, root: Iterable[Symbol], text: str = "",
                 ins = replace(ins, symbol=fixed, corrected_by=ins.corrected_by + (index,))
             elif shared and ins.sentence == target.sentence and old_obj is not None \
                     and _first_object(ins.symbol) == old_obj:
-                sym = ins.symbol
-                for c in sorted(shared, key=str):
-                    sym = apply_correction(sym, c)
-                ins = replace(ins, symbol=sym, corrected_by=ins.corrected_by + (index,))
+                ins = replace(ins, symbol=apply_corrections(ins.symbol, shared),
+                              corrected_by=ins.corrected_by + (index,))
             out.append(ins)
         mentions = tuple((index, e) for e in entities([fixed]))
         return Context(tuple(out), mentions, ctx.cancelled, seen, ctx.unresolved, said)
@@ -159,34 +153,21 @@ def advance(ctx: Context, index: int, root: Iterable[Symbol], text: str = "",
 
 def correction_target(instructions: Sequence[Instruction], corrections: Sequence[Symbol]) -> int | None:
     """Which instruction a correction is about: one it changes (a ``never`` rule keeps its kind of
-    action: "leave the others alone" does not become "never put them on the blue one"), from the most recent
-    sentence that has one, sharing the most cubes with the correction there ("Stack black on white
-    and drop red in the bin. No, the other way round: white on black" corrects the stack), the
-    later on ties. None when the correction changes nothing said so far."""
-    def cubes(symbols: Sequence[Symbol]) -> set[Symbol]:
-        out = set()
-        for sym in symbols:
-            for sub in sym.walk():
-                obj = sub.get("object") if sub.group in (ACTION, DISCOURSE) else None
-                if isinstance(obj, Symbol):
-                    out.add(obj)
-                if sub.kind == "on" and isinstance(sub.get("ref"), Symbol):
-                    out.add(sub.get("ref"))
-        return out
-
-    said = cubes(corrections)
+    action: "leave the others alone" does not become "never put them on the blue one"), from the
+    most recent sentence that has one, sharing the most cubes with the correction there ("Stack
+    black on white and drop red in the bin. No, the other way round: white on black" corrects the
+    stack), the later on ties. None when the correction changes nothing said so far."""
+    said = _cubes_named(corrections)
     for sentence in sorted({i.sentence for i in instructions}, reverse=True):
         best, best_k = -1, None
         for k, ins in enumerate(instructions):
             if ins.sentence != sentence:
                 continue
-            fixed = ins.symbol
-            for c in corrections:
-                fixed = apply_correction(fixed, c)
+            fixed = apply_corrections(ins.symbol, corrections)
             if fixed == ins.symbol or (ins.symbol.kind == "never" and
                                        innermost_action(ins.symbol).kind != innermost_action(fixed).kind):
                 continue
-            overlap = len(said & cubes([ins.symbol]))
+            overlap = len(said & _cubes_named([ins.symbol]))
             if overlap >= best:
                 best, best_k = overlap, k
         if best_k is not None:
@@ -194,10 +175,25 @@ def correction_target(instructions: Sequence[Instruction], corrections: Sequence
     return None
 
 
+def _cubes_named(symbols: Sequence[Symbol]) -> set[Symbol]:
+    """The objects actions and corrections move, and the cubes they put things on (bins are
+    regions' references through ``in``, so they are not counted)."""
+    out = set()
+    for sym in symbols:
+        for sub in sym.walk():
+            obj = sub.get("object") if sub.group in (ACTION, DISCOURSE) else None
+            if isinstance(obj, Symbol):
+                out.add(obj)
+            if sub.kind == "on" and isinstance(sub.get("ref"), Symbol):
+                out.add(sub.get("ref"))
+    return out
+
+
 #: How instructions of one sentence are ordered: a root grounding is a set, so its order is canonical.
 #: Taking towers apart comes first ("unstack it and put the blue one on the orange one"), then picks
-#: before placements ("pick it up and put it in the bin"), and placements on the table before the others; instructions over "the rest" come after the ones that name cubes, so "the
-#: rest" means what the others left.
+#: before placements ("pick it up and put it in the bin"), and placements on the table before the
+#: others; instructions over "the rest" come after the ones that name cubes, so "the rest" means
+#: what the others left.
 _KIND_ORDER = {"unstack": 0, "pick": 1, "place": 2, "stack": 3, "sort": 4, "sequence": 5, "whenever": 6,
                "repeat": 7, "until": 8, "never": 9}
 
@@ -226,6 +222,13 @@ def _first_object(sym: Symbol) -> Symbol | None:
     action = innermost_action(sym)
     obj = action.get("object") if action is not None else None
     return obj if isinstance(obj, Symbol) else None
+
+
+def apply_corrections(target: Symbol, corrections: Iterable[Symbol]) -> Symbol:
+    """``target`` with every correction applied, in a fixed order (a root grounding is a set)."""
+    for c in sorted(corrections, key=str):
+        target = apply_correction(target, c)
+    return target
 
 
 def apply_correction(target: Symbol, correction: Symbol) -> Symbol:
