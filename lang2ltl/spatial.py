@@ -40,8 +40,10 @@ def satisfies(world: World, obj_id: str, rel: Symbol, among: Sequence[str] | Non
         if o.is_cube and f.below(obj_id) is not None and f.above(obj_id) is not None:
             return True  # the middle of a stack: a cube under one and on one
         # the middle one from left to right, when the row is clearly a row (half a cube apart)
+        if f.middle(among) != obj_id:
+            return False
         ys = sorted(world.get(a).position[1] for a in among)
-        return f.middle(among) == obj_id and all(b - a >= ROW_GAP for a, b in zip(ys, ys[1:]))
+        return all(b - a >= ROW_GAP for a, b in zip(ys, ys[1:]))
     if kind in ("leftmost", "rightmost"):
         return f.extreme(among, "left" if kind == "leftmost" else "right") == obj_id
     if kind == "top":

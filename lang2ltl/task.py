@@ -155,7 +155,7 @@ class Task:
 
 # --------------------------------------------------------------------------- resolution
 class _Builder:
-    def __init__(self, world: World, phrases: dict[Symbol, str] | None):
+    def __init__(self, world: World, phrases: dict[Symbol, str] | None, protected: Iterable[str] = ()):
         self.world = world
         self.phrases = phrases or {}
         self.goals: list[dict] = []
@@ -168,7 +168,7 @@ class _Builder:
         self.groups: list[tuple[int, list[int], frozenset[str]]] = []  # (sentence, goal indices, markers)
         #: Cubes a lasting rule keeps anything from being put on ("nothing may go on the red one"):
         #: a tower whose order is free puts them on top.
-        self.protected: set[str] = set()
+        self.protected: frozenset[str] = frozenset(protected)
 
     # descriptions -------------------------------------------------------------
     def cubes_of(self, sym: Symbol, arriving: bool = False) -> list[str]:
@@ -420,8 +420,7 @@ def build_task(world: World, instructions: Sequence[Instruction], phrases: dict[
     ``phrases`` maps symbols to the phrase text that produced them, for messages
     about missing objects.
     """
-    b = _Builder(world, phrases)
-    b.protected = _protected_cubes(world, instructions)
+    b = _Builder(world, phrases, _protected_cubes(world, instructions))
     earlier: list[int] = []
     for ins in instructions:
         gs = b.add(ins)
