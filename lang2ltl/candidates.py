@@ -1219,13 +1219,11 @@ class Generator:
                     continue
                 feats = ["same:prev", f"same:{inner.kind}", "same:obj" if o is not None else "same:keep_obj",
                          "same:reg" if r is not None else "same:keep_reg"]
-                if inner.kind == "place" and reg is None:
-                    # a "never let go of it" pattern: the same rule for another cube, never a bare action
-                    if sym.kind == "never":
-                        self.add(_rewrapped(sym, action), feats + [f"same:wrap={sym.kind}"])
-                    continue
-                bare.append(self.add(action, feats + ["same:bare"] if sym is not inner else feats))
-                if sym is not inner:
+                # a "never let go of it" pattern (no destination) makes the same rule for another cube only
+                pattern = inner.kind == "place" and reg is None
+                if not pattern:
+                    bare.append(self.add(action, feats + ["same:bare"] if sym is not inner else feats))
+                if sym is not inner and (not pattern or sym.kind == "never"):
                     self.add(_rewrapped(sym, action), feats + [f"same:wrap={sym.kind}"])
         return bare
 
