@@ -24,7 +24,8 @@ Rules for what the words leave open (README, "How instructions become goals"):
 * **Sets.** ``all(...)`` ranges over the cubes present at the start;
   ``whenever``/``repeat`` also cover cubes that arrive later (their goals are
   conditional on arrival). ``rest(...)`` means the matching cubes no earlier
-  instruction mentioned (a cube an earlier rule leaves alone for good counts as mentioned).
+  instruction mentioned (a cube an earlier rule leaves alone for good, or one an earlier
+  instruction builds on, counts as mentioned).
 * **Towers.** Several cubes put on one cube, or ``stack(...)``, make one tower,
   bottom first: an existing stack of those cubes is kept and extended;
   otherwise the bottom is the cube nearest the centre of the group and the
@@ -248,6 +249,12 @@ class _Builder:
         arm = sym.get("arm")
         objs = self.cubes_of(sym["object"], arriving)
         out: list[int] = []
+        region = sym.get("region")
+        if k in ("place", "stack") and isinstance(region, Symbol):
+            # "green on the blue one first, then sort whatever's left": the cube built on is mentioned too
+            dest = self.target_of(region)
+            if dest != TABLE and self.world.get(dest).is_cube and dest not in self.mentioned:
+                self.mentioned.append(dest)
         if k == "pick":
             for c in objs:
                 out.append(self._goal("hold", c, None, arm, ins, released_by))

@@ -153,6 +153,15 @@ def test_rest_leaves_out_cubes_a_rule_leaves_alone_for_good():
     assert sorted(g.cube for g in t.goals) == ["r1", "r2"]
 
 
+def test_rest_leaves_out_a_cube_an_earlier_instruction_builds_on():
+    """"Red on the other red one first. Then put whatever's left in the left bin": r2 was named as the
+    destination and carries r1, so no red is left; a cube only put on the table is no destination."""
+    t = task(SORT, ["place(r1, on(r2))"], ["place(rest(colour=red), in(left_bin))"])
+    assert [(g.cube, g.target) for g in t.goals] == [("r1", "r2")]
+    t = task(SORT, ["place(r1, on(table))"], ["place(rest(colour=red), in(left_bin))"])
+    assert [(g.cube, g.target) for g in t.goals] == [("r1", "table"), ("r2", "left_bin")]
+
+
 def test_a_placement_without_destination_is_bad_input_outside_a_rule():
     from lang2ltl.symbols import Symbol
     # parse_symbol refuses it; a symbol built in code must still fail cleanly, not with a KeyError
