@@ -132,7 +132,7 @@ def segmentation(entries) -> None:
 # --------------------------------------------------------------------------- learned vs rules
 FAMILIES = {
     "words (w=, l=, h=)": ("w=", "l=", "h="),
-    "child words (cw=, c1_)": ("cw=", "c1_"),
+    "child and deeper words (cw=, c1_, dv=, dm=)": ("cw=", "c1_", "dv=", "dm="),
     "syntax (t=, dep=, p=, hp=, ct=)": ("t=", "dep=", "p=", "hp=", "ct="),
     "supersenses (ss=)": ("ss=",),
     "lexicon matches (lx:)": ("lx:",),

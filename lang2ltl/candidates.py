@@ -389,6 +389,7 @@ class _ContextInfo:
                         self.ctx_regions.add(reg["ref"])
         self._objects: dict[Symbol, tuple] = {}
         self._other: dict[Symbol, tuple[str, ...]] = {}
+        self._arms: dict[Symbol, tuple[str, ...]] = {}
 
     def object_part(self, wf: WorldFeatures, sym: Symbol, oid: str) -> tuple:
         """``(features, d, o)``: the first features of :meth:`Generator.object_features` (the world's facts and
@@ -418,6 +419,20 @@ class _ContextInfo:
         if sym in self.ctx_regions:
             feats.append("c:tgt1")
         out = self._objects[sym] = (tuple(feats), d, world.get(oid))
+        return out
+
+    def arm_part(self, arm: Symbol) -> tuple[str, ...]:
+        """An arm's context roles: ``c:arm_d*`` (it did something that many sentences ago) and
+        ``c:arm_other`` (only the other arm did), so "your other hand" can mean the arm not used."""
+        out = self._arms.get(arm)
+        if out is None:
+            used = {s.get("arm"): d for s, d in self.recent.items() if s.kind == "arm"}
+            mine = used.get(arm.get("arm"))
+            if mine is not None:
+                out = (f"c:arm_d{min(mine, 2)}",)
+            else:
+                out = ("c:arm_other",) if used else ()
+            self._arms[arm] = out
         return out
 
     def other(self, world: World, sym: Symbol, o: WorldObject) -> tuple[str, ...]:
@@ -854,7 +869,7 @@ class Generator:
                 continue
             add(m, feats)
         for a, feats in wf.arm_entries:
-            add(a, feats)
+            add(a, feats + self._ctx_info.arm_part(a))
         rels = [s for s in self.of_group(RELATION, REGION, max_depth=2)]
         excs = [s for s in self.desc if s.symbol.group in (OBJECT, SET) and s.depth <= 2
                 and s.symbol.kind not in ("table", "missing")]

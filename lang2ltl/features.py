@@ -4,11 +4,11 @@ A factor scores a (phrase, candidate) pair as the sum of weights over the
 cross product of the phrase's linguistic features (here) and the candidate's
 symbol-side features (:mod:`lang2ltl.candidates`). Linguistic features are
 word, lemma and POS of the phrase's own tokens (and whether one is a superlative
-or comparative), its head, its type and
-dependency label, its children's types, the words of small children (``then``,
-``don't``, ``up``) and the marker word of subordinate clauses, plus the
-WordNet supersense of content words, which carries meaning to words never
-seen in training. A ``bias`` feature makes every symbol-side feature a
+or comparative), its head, its type and dependency label, its children's types,
+the words of small children (``then``, ``don't``, ``up``) and the marker word of
+subordinate clauses, the verbs and clause markers deeper down, plus the WordNet
+supersense of content words, which carries meaning to words never seen in
+training. A ``bias`` feature makes every symbol-side feature a
 feature on its own.
 """
 from __future__ import annotations
@@ -65,6 +65,26 @@ def count_features(sent: Sentence, p: Phrase) -> list[str]:
     return out
 
 
+def deep_features(sent: Sentence, p: Phrase) -> list[str]:
+    """The verbs and clause markers deeper in the phrase than its children's own words (``dv=``, ``dm=``):
+    "[any red [that shows up]] goes in the bin" and "[when [the last red cube] arrives]" (misparsed as a
+    noun phrase) keep their trigger's verb and marker in reach of the root, where a reactive rule is
+    decided, even when the clause itself grounds to nothing."""
+    near = set(p.words)
+    for c in sent.children(p):
+        near.update(c.words)
+    out = []
+    for i in p.tokens:
+        if i in near:
+            continue
+        t = sent.tokens[i]
+        if t.pos == "VERB":
+            out.append(f"dv={t.lemma}")
+        elif t.dep == "mark" or t.tag == "WRB":
+            out.append(f"dm={t.lemma}")
+    return out
+
+
 def phrase_views(sent: Sentence, lexicon: Lexicon | None, first_sentence: bool) -> dict[str, PhraseView]:
     """Views of every phrase of ``sent``, with their linguistic features."""
     out = {}
@@ -100,6 +120,7 @@ def phrase_views(sent: Sentence, lexicon: Lexicon | None, first_sentence: bool) 
                 feats += [f"cw={t.lemma}" for t in ctoks]
             if c.type in ("SBAR", "PP") and ctoks:
                 feats.append(f"c1_{c.type}={ctoks[0].lemma}")
+        feats += deep_features(sent, p)
         feats += count_features(sent, p)
         out[p.id] = PhraseView(p.id, p.type, p.span, head.dep, tuple(t.lower for t in own),
                                tuple(t.lemma for t in own), tuple(dict.fromkeys(feats)))

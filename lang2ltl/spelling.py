@@ -11,6 +11,15 @@ read ("on ur left" makes "left" a verb): the text and the character spans stay
 those the speaker typed. Training repairs its own sentences the same way, so a
 typo's evidence joins its word's. The training words and their counts live in
 the model file (``meta["vocabulary"]``).
+
+A sentence with no verb at all ("red on yellow pls", "then the yellow one in
+front of it, same bin") is the command it abbreviates: spaCy's small model
+parses such fragments as a lone adjective or noun phrase, with the destination
+buried under an interjection, so nothing composes. It is parsed again as
+"put ..." with the verb after its leading discourse words ("then", "no wait",
+"oops"), the same way in training and in grounding, so the model learns what
+the fragments mean (a placement, a correction, a cancellation, or nothing),
+with the inserted word spanning the word it precedes.
 """
 from __future__ import annotations
 
@@ -119,8 +128,44 @@ class Speller:
         return out
 
     def fix(self, sent: Sentence) -> Sentence:
-        """The sentence parsed again with its repairs (the same text and character spans), or itself."""
+        """The sentence parsed again with its repairs (the same text and character spans), or itself;
+        a verbless fragment is parsed once more with the verb it leaves out."""
         words = self.repairs(sent)
-        if not words:
-            return sent
+        out = self.parser.reparse(sent, words) if words else sent
+        slot = verb_slot(out)
+        if slot is None:
+            return out
+        at = next((t for t in sent.tokens if t.start == slot.start), None)
+        if at is None:
+            return out
+        words = dict(words)
+        words[at.i] = f"{FRAGMENT_VERB} {words.get(at.i, at.text)}"
         return self.parser.reparse(sent, words)
+
+
+#: The verb a verbless fragment leaves out: the commonest command verb of the corpus.
+FRAGMENT_VERB = "put"
+_VERBAL = frozenset({"VERB", "AUX"})
+#: Leading words that stay before the inserted verb, as they do before a command's verb ("then put ...").
+_LEADING_POS = frozenset({"INTJ", "PUNCT", "CCONJ", "ADV", "SCONJ", "PART"})
+#: What an object starts with, after a verb spaCy mis-tagged ("drop [the] black one", "scratch [that]").
+_OBJECT_START = frozenset({"DET", "PRON", "NUM"})
+
+
+def verb_slot(sent: Sentence) -> Token | None:
+    """The token a verbless fragment's missing verb goes before, or None when the sentence has a verb
+    (or nothing but leading words). A word spaCy did not tag as a verb but that takes an object like one
+    ("unstack the red pile", "drop the black one", "scratch that": a noun or an unknown preposition right
+    before a determiner or pronoun) is taken for the verb, so nothing is inserted."""
+    words = [t for t in sorted(sent.tokens, key=lambda t: t.i) if t.text.strip()]
+    if any(t.pos in _VERBAL for t in words):
+        return None
+    k = next((k for k, t in enumerate(words) if t.pos not in _LEADING_POS and t.lower not in ("no", "wait")), None)
+    if k is None:
+        return None
+    slot = words[k]
+    after = words[k + 1] if k + 1 < len(words) else None
+    if after is not None and after.pos in _OBJECT_START and (
+            slot.pos in ("NOUN", "PROPN", "X") or (slot.pos == "ADP" and slot.lower not in _function_words())):
+        return None
+    return slot

@@ -387,6 +387,62 @@ def test_reparse_maps_replaced_words_to_the_words_they_replace(parser):
     assert parser.reparse(sent, {}) is sent
 
 
+def test_a_verbless_fragment_is_parsed_as_the_command_it_abbreviates(parser):
+    """"then the yellow one in front of it, same bin" has no verb: it is parsed again as "then put the
+    yellow one ...", the verb after the leading discourse word, spanning the word it precedes, while
+    every other token keeps its typed offsets. A sentence with a verb, and one with nothing but
+    discourse words, stay as they are."""
+    from lang2ltl.spelling import FRAGMENT_VERB, Speller, verb_slot
+    text = "then the yellow one in front of it, same bin"
+    sent = parser.parse(text).sentences[0]
+    assert not any(t.pos in ("VERB", "AUX") for t in sent.tokens)
+    assert verb_slot(sent).text == "the"
+    fixed = Speller({}, None, parser).fix(sent)
+    verb = next(t for t in fixed.tokens if t.text == FRAGMENT_VERB)
+    assert verb.pos == "VERB" and verb.dep == "ROOT" and text[verb.start:verb.end] == "the"
+    typed = [t for t in fixed.tokens if t is not verb]
+    assert [text[t.start:t.end] for t in typed] == [t.text for t in sent.tokens]
+    assert fixed.root.type == "VP" and fixed.text == text
+    assert text[fixed.root.span[0]:fixed.root.span[1]] == text
+    then = next(p for p in fixed.phrases if text[p.span[0]:p.span[1]] == "then")
+    assert then.parent == fixed.root.id                  # "then" modifies the inserted verb
+    has_verb = parser.parse("put the red one on the blue one").sentences[0]
+    assert verb_slot(has_verb) is None and Speller({}, None, parser).fix(has_verb) is has_verb
+    assert verb_slot(parser.parse("oh no").sentences[0]) is None
+    mistagged = parser.parse("unstack the bloc").sentences[0]   # spaCy tags "unstack" ADP: it is the verb
+    assert not any(t.pos in ("VERB", "AUX") for t in mistagged.tokens) and verb_slot(mistagged) is None
+    correction = parser.parse("No wait, onto the red one on the left.").sentences[0]
+    assert verb_slot(correction).text == "onto"                 # a real preposition starts the fragment
+
+
+def test_your_other_hand_sees_which_arm_the_context_used(parser):
+    """After "with your left hand, pick up the blue one", the arm candidates say which arm acted a
+    sentence ago (``c:arm_d1``) and which is the other one (``c:arm_other``), so "your other hand"
+    can be learned; with no arm in the context neither feature fires."""
+    from lang2ltl.discourse import advance
+    ctx = advance(Context(), 0, [parse_symbol("pick(object=b1, arm=left)", WORLD)], "pick it up with your left")
+    feats = {str(c.symbol): c.feats for c in _gen("NP", [], ctx=ctx, words=("other", "hand"))}
+    assert "c:arm_d1" in feats["arm(left)"] and "c:arm_other" not in feats["arm(left)"]
+    assert "c:arm_other" in feats["arm(right)"] and not any(f.startswith("c:arm_d") for f in feats["arm(right)"])
+    fresh = {str(c.symbol): c.feats for c in _gen("NP", [], words=("other", "hand"))}
+    assert not any(f.startswith("c:arm") for f in fresh["arm(left)"] | fresh["arm(right)"])
+
+
+def test_deep_verbs_and_markers_reach_the_root(parser):
+    """"any red that shows up goes in the left bin": the trigger's verb and marker sit two phrases
+    below the root (in a relative clause of the subject); ``dv=``/``dm=`` carry them up, and only
+    words deeper than the root's children's own words."""
+    sent = parser.parse("any red that shows up goes in the left bin").sentences[0]
+    root = phrase_views(sent, None, True)[sent.root.id].ling
+    assert "dv=show" in root
+    assert not any(f.startswith(("dv=go", "dm=")) for f in root)
+    sent = parser.parse("whenever you see a blue cube, put it in the right bin").sentences[0]
+    sbar = next(p for p in sent.phrases if p.type == "SBAR")
+    views = phrase_views(sent, None, True)
+    assert not any(f.startswith("dv=") for f in views[sbar.id].ling)   # "see" is the clause's own word
+    assert "cw=whenever" in views[sbar.id].ling or "dm=whenever" in views[sbar.id].ling
+
+
 def test_count_features_reach_the_cardinality_factor_only(parser):
     """``n:`` features (verbs, conjuncts, destination PPs under a phrase) describe how many symbols a
     phrase grounds to: the training objective gives them no weights against symbol features."""
