@@ -974,18 +974,13 @@ class Generator:
 
     # -------------------------------------------------------------- instructions
     def actions(self) -> list[Candidate]:
-        objs = self._movable[:6]
-        if not objs and self.is_root and self.ptype != "VP":
-            # A verbless command ("red in left bin"): the root's own words describe the object.
-            own = [Symbol.obj(c.id) for c in self.wf.cube_objs]
-            own += [Symbol.make("all", colour=c) for c in self.world.colours] + [Symbol.make("all", type="cube")]
-            objs = [Source(o, "own", 0, self.ptype, "own", self.span) for o in own
-                    if self.adm is None or o.kind != "object" or self.adm.allows_object(self.world, o.id)]
+        objs = self._movable[:6] or self._own_objects[:]
         if not objs and self.last_object is not None:
             objs = [Source(self.last_object, "ctx", 9, "CTX", "ctx", (-1, -1))]
         objs += self.reattached(objs)
         regs = self.of_group(REGION)[:4]
         regs += self.alternative_regions(regs)
+        regs += self.bare_bins(regs)
         if not any(r.symbol.kind == "on" and r.symbol["ref"].kind == "table" for r in regs):
             regs.append(Source(self.wf.region("on", TABLE), "implicit", 9, "IMPLICIT", "implicit", (-1, -1)))
         arms = [s for s in self.of_group(ARM)][:2]
@@ -1064,6 +1059,24 @@ class Generator:
             out.append(f"act:{role}_{'sat' if ok else 'uns'}{tag}:{x.symbol.kind}")
         return out
 
+    def bare_bins(self, regs: Sequence[Source]) -> list[Source]:
+        """A bin named with no preposition ("blue ones on the left, left bin", "whatever is red, left bin"):
+        terse commands drop the "in", so the bin's noun phrase is also offered as the destination ``in(bin)``
+        (``act:r_bare``) when no region under the phrase is that already."""
+        if not self.is_root:
+            return []
+        have = {r.symbol for r in regs}
+        out = []
+        for s in self.desc:
+            if s.symbol.kind != "object" or s.ptype != "NP" or s.depth > 2 or "PP" in s.path \
+                    or not self.world.get(s.symbol.id).is_bin:
+                continue
+            reg = self.wf.region("in", s.symbol.id)
+            if reg not in have:
+                have.add(reg)
+                out.append(replace(s, symbol=reg, phrase="bare"))
+        return out
+
     def alternative_regions(self, regs: Sequence[Source]) -> list[Source]:
         """Regions on other cubes of the same colour as a region's cube, for relations said after it."""
         if not any(x.symbol.group == RELATION for x in self.desc):
@@ -1118,6 +1131,8 @@ class Generator:
                 f += self.agreement("r", ref.id, r.span, None)
             if r.alt:
                 f.append("act:r_alt")
+            if r.phrase == "bare":
+                f.append("act:r_bare")
         if r is None:
             return tuple(f), osym.group, None, any(x.phrase != "implicit" for x in regs)
         ref = r.symbol.get("ref")
@@ -1197,6 +1212,27 @@ class Generator:
         """The reference objects of the relations below."""
         return {x.symbol["ref"] for x in self.desc
                 if x.symbol.group == RELATION and isinstance(x.symbol.get("ref"), Symbol)}
+
+    @cached_property
+    def _own_objects(self) -> list[Source]:
+        """Objects a root's own words describe, when no phrase under it names one: a verbless command
+        ("red in left bin") offers every cube and set; a verb whose subject spaCy left among its own words
+        ("that other blue one stays put") offers the cubes and sets of the colours those words name
+        exactly (by the learned lexicon), or every cube and set for a type word alone ("the cubes")."""
+        if not self.is_root or self._movable:
+            return []
+        world = self.world
+        colours = list(world.colours)
+        if self.ptype == "VP":
+            colours = [c for c in colours if any(f.startswith("lx:exact") for f in self.plex.features(f"oc={c}"))]
+            if not colours and not any(f.startswith("lx:exact") for f in self.plex.features("ot=cube")):
+                return []
+            if not colours:
+                colours = list(world.colours)
+        own = [Symbol.obj(c.id) for c in self.wf.cube_objs if c.color in colours]
+        own += [Symbol.make("all", colour=c) for c in colours] + [Symbol.make("all", type="cube")]
+        return [Source(o, "own", 0, self.ptype, "own", self.span) for o in own
+                if self.adm is None or o.kind != "object" or self.adm.allows_object(self.world, o.id)]
 
     @cached_property
     def _movable(self) -> list[Source]:
@@ -1299,6 +1335,7 @@ class Generator:
                 feats.append("seq:same_obj")
             base = sorted(set(self._inner_feats(x)) | set(self._inner_feats(y)))
             self.add(self.wf.symbol("sequence", (("first", x), ("then", y))), base + feats)
+        self._split_sequences(made, ranked)
         # triggers and states for subordinate clauses
         for s in self.desc:
             if s.symbol.group in (OBJECT, SET) and s.symbol.kind not in ("table",) and s.depth <= 2:
@@ -1309,6 +1346,32 @@ class Generator:
                 for r in self.of_group(REGION, max_depth=3):
                     self.add(self.wf.symbol("state", (("object", s.symbol), ("region", r.symbol))),
                              ["state:o_before_r" if s.span[1] <= r.span[0] else "state:o_after_r"])
+
+    def _split_sequences(self, made: Sequence[Candidate], ranked: Sequence[Candidate]) -> None:
+        """"Put the front blue cube in the blue bin, then the one behind it": an ordering word inside the
+        phrase, with no verb after it, splits the phrase's own actions into a first (its object said before
+        the word) and a then (its object named after it, not by a pronoun). Both come from the same verb, so
+        the best few of each side are paired (``seq:split``) rather than every pair of own actions."""
+        marks = [s for s in self.desc if s.symbol.kind == "then" and s.depth <= 3]
+        if not marks or not made:
+            return
+        at = marks[0].span[0]
+        # by where each object's phrase starts: a noun phrase spans its modifiers, and spaCy sometimes puts the
+        # "then" and all that follows inside the first object's phrase, or at the start of the second's
+        before = {s.symbol for s in self._movable if s.span[0] < at}
+        after = {s.symbol for s in self._movable if s.span[0] >= at and not s.pronoun} - before
+        if not before or not after:
+            return
+
+        def side(objs: set[Symbol]) -> list[Candidate]:
+            return [c for c in ranked if c.symbol.kind in ("place", "pick", "stack")
+                    and c.symbol.get("object") in objs][:3]
+        for x in side(before):
+            for y in side(after):
+                feats = ["seq:split"] + sorted(set(self._inner_feats(x.symbol)) | set(self._inner_feats(y.symbol)))
+                if x.symbol.get("region") is not None and x.symbol.get("region") == y.symbol.get("region"):
+                    feats.append("seq:split_same_reg")
+                self.add(self.wf.symbol("sequence", (("first", x.symbol), ("then", y.symbol))), feats)
 
     def _inner_feats(self, sym: Symbol) -> list[str]:
         """The composition evidence of an action candidate (its act:* features), if it was composed here."""
@@ -1333,7 +1396,7 @@ class Generator:
         """The safety patterns with their ``never`` symbols, from :meth:`WorldFeatures.never_patterns` (shared:
         callers must not modify them)."""
         world = self.world
-        objs = tuple(s.symbol for s in self._movable[:4])
+        objs = tuple(s.symbol for s in (self._movable or self._own_objects)[:4])
         regs = [s.symbol for s in self.of_group(REGION)[:3]]
         for s in self.desc:  # "the right bin stays empty": the bin named alone
             if s.symbol.kind == "object" and world.get(s.symbol.id).is_bin:

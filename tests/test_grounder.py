@@ -1,4 +1,5 @@
 """The grounder: features, candidates, the objective's gradient, exact search, trained behaviour, plan."""
+import dataclasses
 import itertools
 import json
 import math
@@ -426,6 +427,48 @@ def test_your_other_hand_sees_which_arm_the_context_used(parser):
     assert "c:arm_other" in feats["arm(right)"] and not any(f.startswith("c:arm_d") for f in feats["arm(right)"])
     fresh = {str(c.symbol): c.feats for c in _gen("NP", [], words=("other", "hand"))}
     assert not any(f.startswith("c:arm") for f in fresh["arm(left)"] | fresh["arm(right)"])
+
+
+def test_a_bin_named_without_a_preposition_is_offered_as_the_destination():
+    """"blue ones on the left, left bin": the bin's noun phrase sits directly under the root, so the
+    root also offers ``in(left_bin)`` as a destination (``act:r_bare``); a bin inside a PP is a region
+    already and is not offered twice, and a phrase that is not the root offers nothing."""
+    desc = [_src("r1", "NP", (0, 5)), _src("left_bin", "NP", (10, 18))]
+    by = {str(c.symbol): c for c in _gen("VP", desc, is_root=True)}
+    assert "act:r_bare" in by["place(object=r1, region=in(left_bin))"].feats
+    inner = {str(c.symbol) for c in _gen("VP", desc)}
+    assert "place(object=r1, region=in(left_bin))" not in inner
+    in_pp = [_src("r1", "NP", (0, 5)), _src("in(left_bin)", "PP", (6, 18)), dataclasses.replace(_src("left_bin", "NP", (9, 18), 2), path="NP<PP")]
+    by = {str(c.symbol): c for c in _gen("VP", in_pp, is_root=True)}
+    assert "act:r_bare" not in by["place(object=r1, region=in(left_bin))"].feats
+
+
+def test_a_subject_the_verb_owns_is_an_object_by_its_colour_words():
+    """"That other blue one stays put": spaCy leaves the subject among the verb's own words, so no phrase
+    names a cube; the root offers the cubes and set of the colour its words name (here only blue), and
+    the staying-put rule on them. Without a colour or type word it offers none."""
+    plex_words = ("other", "blue", "one", "stay", "put")
+    gen = Generator(WorldFeatures(WORLD), Context(), PhraseLexicon(plex_words, {"oc=blue": frozenset({"blue"}),
+                                                                               "oc=red": frozenset({"red"})}, None, {}),
+                    "VP", (0, 30), [], None, True)
+    syms = {str(c.symbol) for c in gen.generate()}
+    assert "never(pick(object=b1))" in syms and "never(pick(object=all(colour=blue)))" in syms
+    assert not any("r1" in s or "r2" in s for s in syms)
+    bare = Generator(WorldFeatures(WORLD), Context(), PhraseLexicon(("stay", "put"), {"oc=blue": frozenset({"blue"})},
+                                                                    None, {}), "VP", (0, 30), [], None, True)
+    assert not any(str(c.symbol).startswith("never(pick") for c in bare.generate())
+
+
+def test_then_inside_a_verb_phrase_splits_its_actions_into_a_sequence():
+    """"Put the red one on the blue one, then the other red one on top of it": one verb, a "then" between
+    the objects; the first step's object comes before the "then" and the second's after it."""
+    desc = [_src("r2", "NP", (4, 15)), _src("on(b1)", "PP", (16, 31)), _src("b1", "NP", (19, 31), 2),
+            _src("then", "ADVP", (33, 37)), _src("r1", "NP", (38, 55)), _src("on(r2)", "PP", (56, 70))]
+    syms = {str(c.symbol): c for c in _gen("VP", desc, is_root=True)}
+    seq = "sequence(first=place(object=r2, region=on(b1)), then=place(object=r1, region=on(r2)))"
+    assert seq in syms and "seq:split" in syms[seq].feats
+    assert "sequence(first=place(object=r1, region=on(r2)), then=place(object=r2, region=on(b1)))" not in syms or \
+        "seq:split" not in syms["sequence(first=place(object=r1, region=on(r2)), then=place(object=r2, region=on(b1)))"].feats
 
 
 def test_deep_verbs_and_markers_reach_the_root(parser):
