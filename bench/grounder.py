@@ -43,6 +43,7 @@ from lang2ltl.evaluate import evaluate_entries  # noqa: E402
 from lang2ltl.infer import DEFAULT_BEAM, Grounder  # noqa: E402
 from lang2ltl.io import atomic_write_json, atomic_write_text  # noqa: E402
 from lang2ltl.parse import Parse, Parser, Phrase, Sentence, Token, load_pipeline  # noqa: E402
+from lang2ltl.spelling import FRAGMENT_VERB  # noqa: E402
 from lang2ltl.train import train  # noqa: E402
 from lang2ltl.world import COLOURS, parse_world  # noqa: E402
 
@@ -218,27 +219,51 @@ class HeldParser:
     def __init__(self, info: dict):
         self.real = Parser()
         self.texts, self.words = info["texts"], info["words"]
+        #: (nonce sentence text, span) -> (the original sentence, the offset map, the nonce monologue text)
+        self.origins: dict[tuple, tuple] = {}
+
+    def _held(self, s: Sentence, text: str, move, inserted=frozenset()) -> tuple[tuple, tuple]:
+        """``s``'s tokens and phrases (an original-text parse) with the nonce words in place and the
+        offsets moved; tokens in ``inserted`` (the verb a fragment repair added) keep their word."""
+        toks = []
+        for t in s.tokens:
+            a, b = move(t.start), move(t.end)
+            new = t.text if t.i in inserted else text[a:b]
+            lemma = t.lemma if new == t.text else self.words.setdefault(
+                t.lemma.lower(), _nonce_word(t.lemma.lower(), len(self.words)))
+            toks.append(Token(t.i, new, lemma, t.pos, t.tag, t.dep, t.head, a, b))
+        phrases = tuple(Phrase(q.id, q.type, q.head, q.words, q.tokens, q.children,
+                               (move(q.span[0]), move(q.span[1])), q.parent) for q in s.phrases)
+        return tuple(toks), phrases
 
     def parse(self, text: str, sentences=None) -> Parse:
         orig, spans, move = self.texts[text]
         p = self.real.parse(orig, spans)
         sents = []
         for s in p.sentences:
-            toks = []
-            for t in s.tokens:
-                a, b = move(t.start), move(t.end)
-                new = text[a:b]
-                lemma = t.lemma if new == t.text else self.words.setdefault(
-                    t.lemma.lower(), _nonce_word(t.lemma.lower(), len(self.words)))
-                toks.append(Token(t.i, new, lemma, t.pos, t.tag, t.dep, t.head, a, b))
-            phrases = tuple(Phrase(q.id, q.type, q.head, q.words, q.tokens, q.children,
-                                   (move(q.span[0]), move(q.span[1])), q.parent) for q in s.phrases)
+            toks, phrases = self._held(s, text, move)
             a, b = move(s.span[0]), move(s.span[1])
-            sents.append(Sentence(s.index, text[a:b], (a, b), tuple(toks), phrases, s.parse_ms))
+            sents.append(Sentence(s.index, text[a:b], (a, b), toks, phrases, s.parse_ms))
+            self.origins[(sents[-1].text, (a, b))] = (s, move, text)
         return Parse(text, tuple(sents), p.parse_ms, p.model)
 
     def reparse(self, sent: Sentence, words: dict[int, str]) -> Sentence:
-        """Spelling repairs keep the held parse: only the words change (tags and tree stay)."""
+        """Spelling repairs keep the held parse: only the words change (tags and tree stay). A verbless
+        fragment's inserted verb is parsed as the original's would be (spaCy on the original words
+        with the verb), then given the invented words, so the fragment repair is held too."""
+        verb = FRAGMENT_VERB + " "
+        inserted = {i for i, w in words.items() if w.startswith(verb)}
+        origin = self.origins.get((sent.text, sent.span))
+        if inserted and origin is not None:
+            orig, move, text = origin
+            real = self.real.reparse(orig, {i: verb + orig.tokens[i].text for i in inserted})
+            added = {t.i for t in real.tokens if t.text == FRAGMENT_VERB
+                     and orig.text[t.start - orig.span[0]:t.end - orig.span[0]] != FRAGMENT_VERB}
+            toks, phrases = self._held(real, text, move, frozenset(added))
+            at = {(t.start, t.end): w for t, w in ((sent.tokens[i], w) for i, w in words.items() if i not in inserted)}
+            toks = tuple(replace(t, text=at[(t.start, t.end)], lemma=at[(t.start, t.end)].lower())
+                         if t.i not in added and (t.start, t.end) in at else t for t in toks)
+            return Sentence(sent.index, sent.text, sent.span, toks, phrases, real.parse_ms)
         toks = tuple(replace(t, text=words[t.i], lemma=words[t.i].lower()) if t.i in words else t
                      for t in sent.tokens)
         return Sentence(sent.index, sent.text, sent.span, toks, sent.phrases, sent.parse_ms)
