@@ -387,9 +387,10 @@ class _ContextInfo:
                     self.ctx_regions.add(reg)
                     if isinstance(reg.get("ref"), Symbol):
                         self.ctx_regions.add(reg["ref"])
+        #: Per arm ("left", "right"): how many sentences ago it acted (or was named), the nearest time.
+        self.arms_used = {s.get("arm"): d for s, d in self.recent.items() if s.kind == "arm"}
         self._objects: dict[Symbol, tuple] = {}
         self._other: dict[Symbol, tuple[str, ...]] = {}
-        self._arms: dict[Symbol, tuple[str, ...]] = {}
 
     def object_part(self, wf: WorldFeatures, sym: Symbol, oid: str) -> tuple:
         """``(features, d, o)``: the first features of :meth:`Generator.object_features` (the world's facts and
@@ -424,16 +425,10 @@ class _ContextInfo:
     def arm_part(self, arm: Symbol) -> tuple[str, ...]:
         """An arm's context roles: ``c:arm_d*`` (it did something that many sentences ago) and
         ``c:arm_other`` (only the other arm did), so "your other hand" can mean the arm not used."""
-        out = self._arms.get(arm)
-        if out is None:
-            used = {s.get("arm"): d for s, d in self.recent.items() if s.kind == "arm"}
-            mine = used.get(arm.get("arm"))
-            if mine is not None:
-                out = (f"c:arm_d{min(mine, 2)}",)
-            else:
-                out = ("c:arm_other",) if used else ()
-            self._arms[arm] = out
-        return out
+        mine = self.arms_used.get(arm.get("arm"))
+        if mine is not None:
+            return (f"c:arm_d{min(mine, 2)}",)
+        return ("c:arm_other",) if self.arms_used else ()
 
     def other(self, world: World, sym: Symbol, o: WorldObject) -> tuple[str, ...]:
         """``c:other1`` (another object of the same type and colour was mentioned one sentence ago) or
@@ -583,6 +578,12 @@ class PhraseLexicon:
                 out = self.cache[key] = self._features(prop)
             self._memo[prop] = out
         return out
+
+    def names(self, prop: str) -> bool:
+        """Whether a word of the phrase is one of ``prop``'s learned anchors: the exact match that
+        :meth:`features` reports as ``lx:exact``, without the lexicon's looser relations."""
+        anchors = self.anchors.get(prop)
+        return bool(anchors) and any(w in anchors for w in self.words)
 
     def base_features(self, sym: Symbol, world: World) -> frozenset[str]:
         """A new candidate's own features: its kind and group and the learned-lexicon features of its
@@ -1221,14 +1222,12 @@ class Generator:
         exactly (by the learned lexicon), or every cube and set for a type word alone ("the cubes")."""
         if not self.is_root or self._movable:
             return []
-        world = self.world
-        colours = list(world.colours)
+        colours = list(self.world.colours)
         if self.ptype == "VP":
-            colours = [c for c in colours if any(f.startswith("lx:exact") for f in self.plex.features(f"oc={c}"))]
-            if not colours and not any(f.startswith("lx:exact") for f in self.plex.features("ot=cube")):
+            named = [c for c in colours if self.plex.names(f"oc={c}")]
+            if not named and not self.plex.names("ot=cube"):
                 return []
-            if not colours:
-                colours = list(world.colours)
+            colours = named or colours
         own = [Symbol.obj(c.id) for c in self.wf.cube_objs if c.color in colours]
         own += [Symbol.make("all", colour=c) for c in colours] + [Symbol.make("all", type="cube")]
         return [Source(o, "own", 0, self.ptype, "own", self.span) for o in own
@@ -1335,7 +1334,7 @@ class Generator:
                 feats.append("seq:same_obj")
             base = sorted(set(self._inner_feats(x)) | set(self._inner_feats(y)))
             self.add(self.wf.symbol("sequence", (("first", x), ("then", y))), base + feats)
-        self._split_sequences(made, ranked)
+        self._split_sequences(ranked)
         # triggers and states for subordinate clauses
         for s in self.desc:
             if s.symbol.group in (OBJECT, SET) and s.symbol.kind not in ("table",) and s.depth <= 2:
@@ -1347,13 +1346,13 @@ class Generator:
                     self.add(self.wf.symbol("state", (("object", s.symbol), ("region", r.symbol))),
                              ["state:o_before_r" if s.span[1] <= r.span[0] else "state:o_after_r"])
 
-    def _split_sequences(self, made: Sequence[Candidate], ranked: Sequence[Candidate]) -> None:
+    def _split_sequences(self, ranked: Sequence[Candidate]) -> None:
         """"Put the front blue cube in the blue bin, then the one behind it": an ordering word inside the
         phrase, with no verb after it, splits the phrase's own actions into a first (its object said before
         the word) and a then (its object named after it, not by a pronoun). Both come from the same verb, so
         the best few of each side are paired (``seq:split``) rather than every pair of own actions."""
         marks = [s for s in self.desc if s.symbol.kind == "then" and s.depth <= 3]
-        if not marks or not made:
+        if not marks or not ranked:
             return
         at = marks[0].span[0]
         # by where each object's phrase starts: a noun phrase spans its modifiers, and spaCy sometimes puts the
