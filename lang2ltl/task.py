@@ -250,18 +250,16 @@ class _Builder:
         objs = self.cubes_of(sym["object"], arriving)
         out: list[int] = []
         region = sym.get("region")
-        if k in ("place", "stack") and isinstance(region, Symbol):
+        target = self.target_of(region) if k in ("place", "stack") and isinstance(region, Symbol) else None
+        if target not in (None, TABLE) and self.world.get(target).is_cube and target not in self.mentioned:
             # "green on the blue one first, then sort whatever's left": the cube built on is mentioned too
-            dest = self.target_of(region)
-            if dest != TABLE and self.world.get(dest).is_cube and dest not in self.mentioned:
-                self.mentioned.append(dest)
+            self.mentioned.append(target)
         if k == "pick":
             for c in objs:
                 out.append(self._goal("hold", c, None, arm, ins, released_by))
         elif k == "place":
-            if sym.get("region") is None:  # only a rule can leave the destination open ("never let go of it")
+            if target is None:  # only a rule can leave the destination open ("never let go of it")
                 raise BadInstruction(f"'{sym}' does not say where to put the cube")
-            target = self.target_of(sym["region"])
             if target in objs:
                 raise BadInstruction(f"cannot put '{target}' on itself")
             if target != TABLE and self.world.get(target).is_cube and len(objs) > 1:
@@ -275,10 +273,9 @@ class _Builder:
                 for c in objs:
                     out.append(self._goal("place", c, target, arm, ins, released_by))
         elif k == "stack":
-            region = sym.get("region")
             order = self._tower_order(objs)
-            if isinstance(region, Symbol):
-                base = self.target_of(region)
+            if target is not None:
+                base = target
                 order = [c for c in order if c != base]
             else:
                 base, order = order[0], order[1:]
