@@ -313,9 +313,11 @@ def _phrase_type(tok, parent_dep: str | None) -> str:
         return "PRT"
     if pos == "INTJ" or dep == "intj":
         return "INTJ"
-    has_obj = any(c.dep_ in ("pobj", "pcomp") for c in tok.children)
+    has_obj = any(c.dep_ in ("pobj", "pcomp") for c in tok.children) or _stranded_object(tok) is not None
     if pos == "ADP" or dep in ("prep", "agent"):
         return "PP" if has_obj else ("PRT" if dep == "prt" else "ADVP")
+    if tok.head.i != tok.i and _index_of(_stranded_object(tok.head)) == tok.i:
+        return "NP"
     if pos in _VERBAL_POS or (dep == "ROOT" and pos not in _NOMINAL_POS and pos not in ("ADV", "ADJ")):
         if dep in _CLAUSE_DEPS and dep != "xcomp" or any(c.dep_ == "mark" for c in tok.children):
             return "SBAR"
@@ -329,10 +331,33 @@ def _phrase_type(tok, parent_dep: str | None) -> str:
     return "NP"
 
 
+#: Dependencies spaCy gives a preposition's object when it misses it ("red on [yellow] please", with
+#: "yellow" an adjective modifying "on").
+_STRANDED_DEPS = frozenset({"amod", "acomp", "npadvmod", "dobj", "nmod", "appos", "compound", "nummod"})
+
+
+def _stranded_object(tok):
+    """The word after a preposition that spaCy attached to it as a modifier when the preposition has no
+    object ("purple on orange, please"): read as the object, so the phrase is a PP over a noun phrase."""
+    if tok.dep_ == "prt" or not (tok.pos_ == "ADP" or (tok.dep_ in ("prep", "agent") and tok.pos_ in ("ADJ", "ADV"))):
+        return None
+    if any(c.dep_ in ("pobj", "pcomp") for c in tok.children):
+        return None
+    after = [c for c in tok.children if c.i > tok.i and c.dep_ in _STRANDED_DEPS
+             and c.pos_ in ("ADJ", "NOUN", "PROPN", "NUM")]
+    return after[-1] if after else None
+
+
+def _index_of(tok) -> int:
+    return -1 if tok is None else tok.i
+
+
 def _owns(tok, child) -> bool:
     """Whether ``child`` is a word of ``tok``'s phrase rather than a phrase of its own."""
     if child.is_punct or child.is_space:
         return True
+    if _index_of(_stranded_object(tok)) == child.i:
+        return False
     dep = child.dep_
     if dep == "neg":
         return False

@@ -111,3 +111,18 @@ def test_bad_text(parser):
 def test_hundred_sentences_are_accepted(parser):
     text = " ".join(f"Put the red cube in the left bin number {i}." for i in range(100))
     assert len(parser.parse(text).sentences) == 100
+
+
+def test_a_preposition_whose_object_spacy_made_a_modifier_heads_a_pp(parser):
+    """"put purple on orange, please": spaCy attaches "orange" to "on" as an adjective and gives it no
+    object; the preposition still heads a PP over a noun phrase, as "on the orange one" would. A particle
+    and a preposition with a real object are unchanged."""
+    sent = parser.parse("put Purple on orange, please.").sentences[0]
+    pp = next(p for p in sent.phrases if p.type == "PP")
+    kids = sent.children(pp)
+    assert [k.type for k in kids] == ["NP"] and sent.tokens[kids[0].head].text == "orange"
+    _check_tree(sent)
+    assert parser.parse("pick it up").sentences[0].bracketed() == "[VP pick [NP it] [PRT up]]"
+    assert parser.parse("Drop it in the right bin.").sentences[0].bracketed() == \
+        "[VP Drop [NP it] [PP in [NP the right bin]] .]"
+
