@@ -980,7 +980,7 @@ class Generator:
             objs = [Source(self.last_object, "ctx", 9, "CTX", "ctx", (-1, -1))]
         objs += self.reattached(objs)
         regs = self.of_group(REGION)[:4]
-        regs += self.alternative_regions(regs)
+        regs += self.alternative_regions(regs, objs)
         regs += self.bare_bins(regs)
         if not any(r.symbol.kind == "on" and r.symbol["ref"].kind == "table" for r in regs):
             regs.append(Source(self.wf.region("on", TABLE), "implicit", 9, "IMPLICIT", "implicit", (-1, -1)))
@@ -1078,14 +1078,20 @@ class Generator:
                 out.append(replace(s, symbol=reg, phrase="bare"))
         return out
 
-    def alternative_regions(self, regs: Sequence[Source]) -> list[Source]:
-        """Regions on other cubes of the same colour as a region's cube, for relations said after it."""
-        if not any(x.symbol.group == RELATION for x in self.desc):
+    def alternative_regions(self, regs: Sequence[Source], objs: Sequence[Source] = ()) -> list[Source]:
+        """Regions on other cubes of the same colour as a region's cube: for relations said after it, and
+        for a region on the very cube to be moved ("put the front red cube on the other red one", with both
+        noun phrases read as the front one), which can only mean another cube."""
+        relations = any(x.symbol.group == RELATION for x in self.desc)
+        moved = {o.symbol for o in objs if o.symbol.kind == "object"}
+        if not relations and not moved:
             return []
         out = []
         for r in regs:
             ref = r.symbol.get("ref")
             if r.symbol.kind != "on" or not isinstance(ref, Symbol) or ref.kind != "object":
+                continue
+            if not relations and ref not in moved:
                 continue
             me = self.world.get(ref.id)
             for c in self.wf.cube_objs:

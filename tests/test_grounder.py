@@ -595,3 +595,17 @@ def test_flat_dcg_does_not_depend_on_string_hashing():
     runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                            env={**__import__("os").environ, "PYTHONHASHSEED": seed}).stdout for seed in ("1", "7")]
     assert runs[0] == runs[1] and json.loads(runs[0])
+
+
+def test_a_region_on_the_cube_being_moved_is_also_read_as_its_same_coloured_twin():
+    """"Put the front red cube on the other red one", with both noun phrases read as r2: moving r2 onto
+    itself is impossible, so the verb also offers the other red cube as the destination (``act:r_alt``);
+    a region on a cube that is not moved offers no twin when no relation is said."""
+    desc = [_src("r2", "NP", (4, 22)), _src("on(r2)", "PP", (23, 44)), _src("r2", "NP", (26, 44), 2)]
+    by = {str(c.symbol): c for c in _gen("VP", desc, is_root=True)}
+    assert "act:r_alt" in by["place(object=r2, region=on(r1))"].feats
+    assert "place(object=r2, region=on(r2))" not in by
+    plain = {str(c.symbol) for c in _gen("VP", [_src("b1", "NP", (4, 15)), _src("on(r2)", "PP", (16, 30))],
+                                         is_root=True)}
+    assert "place(object=b1, region=on(r2))" in plain and "place(object=b1, region=on(r1))" not in plain
+
