@@ -15,8 +15,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from typing import TYPE_CHECKING
+
 from .lexicon import Lexicon
 from .parse import Phrase, Sentence
+
+if TYPE_CHECKING:
+    from .backoff import Backoff
 
 _SMALL = ("ADVP", "NEG", "PRT", "INTJ")
 _CONTENT_POS = {"NOUN", "PROPN", "VERB", "ADJ", "ADV", "NUM", "ADP", "PRON", "DET", "INTJ", "PART", "SCONJ", "CCONJ"}
@@ -35,10 +40,12 @@ class PhraseView:
     words: tuple[str, ...]        # lowercased own words, no punctuation
     lemmas: tuple[str, ...]
     ling: tuple[str, ...]         # linguistic feature strings
+    #: learned lemmas standing for own words the model never learned (:mod:`lang2ltl.backoff`)
+    backoff: tuple[str, ...] = ()
 
     @property
     def content_words(self) -> tuple[str, ...]:
-        return tuple(dict.fromkeys(w for w in self.lemmas + self.words if w not in STOP))
+        return tuple(dict.fromkeys(w for w in self.lemmas + self.words + self.backoff if w not in STOP))
 
 
 #: Superlative and comparative tags: "nearest" lemmatizes to "near", but it means "closest".
@@ -85,14 +92,27 @@ def deep_features(sent: Sentence, p: Phrase) -> list[str]:
     return out
 
 
-def phrase_views(sent: Sentence, lexicon: Lexicon | None, first_sentence: bool) -> dict[str, PhraseView]:
-    """Views of every phrase of ``sent``, with their linguistic features."""
+def phrase_views(sent: Sentence, lexicon: Lexicon | None, first_sentence: bool,
+                 backoff: "Backoff | None" = None) -> dict[str, PhraseView]:
+    """Views of every phrase of ``sent``, with their linguistic features. With ``backoff``, a word the
+    model never learned also gives the lemma features of the learned word nearest to it."""
     out = {}
     toks = sent.tokens
+    stand_in: dict[int, tuple[str, ...]] = {}
+
+    def substitute(t) -> tuple[str, ...]:
+        if backoff is None:
+            return ()
+        if t.i not in stand_in:
+            stand_in[t.i] = backoff.lemmas_for(t.lemma, t.pos)
+        return stand_in[t.i]
+
     for p in sent.phrases:
         own = [toks[i] for i in p.words if toks[i].pos != "PUNCT" and toks[i].text.strip()]
         head = toks[p.head]
         feats = ["bias", f"t={p.type}", f"dep={head.dep}", f"h={head.lemma}", f"hp={head.pos}"]
+        subs = []
+        feats += [f"h={k}" for k in substitute(head)]
         if p.parent is None:
             feats.append("root")
             if first_sentence:
@@ -100,6 +120,8 @@ def phrase_views(sent: Sentence, lexicon: Lexicon | None, first_sentence: bool) 
         for t in own:
             feats.append(f"w={t.lower}")
             feats.append(f"l={t.lemma}")
+            feats += [f"l={k}" for k in substitute(t)]
+            subs += substitute(t)
             feats.append(f"p={t.pos}")
             if t.tag in _DEGREE:
                 feats.append(_DEGREE[t.tag])
@@ -116,6 +138,7 @@ def phrase_views(sent: Sentence, lexicon: Lexicon | None, first_sentence: bool) 
             ctoks = [toks[i] for i in c.tokens if toks[i].pos != "PUNCT"]
             # The words a child owns reach the parent too: "on [the right]" has "right" in its NP.
             feats += [f"cw={toks[i].lemma}" for i in c.words if toks[i].pos != "PUNCT"]
+            feats += [f"cw={k}" for i in c.words if toks[i].pos != "PUNCT" for k in substitute(toks[i])]
             if c.type in _SMALL:
                 feats += [f"cw={t.lemma}" for t in ctoks]
             if c.type in ("SBAR", "PP") and ctoks:
@@ -123,5 +146,5 @@ def phrase_views(sent: Sentence, lexicon: Lexicon | None, first_sentence: bool) 
         feats += deep_features(sent, p)
         feats += count_features(sent, p)
         out[p.id] = PhraseView(p.id, p.type, p.span, head.dep, tuple(t.lower for t in own),
-                               tuple(t.lemma for t in own), tuple(dict.fromkeys(feats)))
+                               tuple(t.lemma for t in own), tuple(dict.fromkeys(feats)), tuple(subs))
     return out

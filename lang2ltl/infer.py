@@ -35,6 +35,7 @@ from typing import Iterable, Iterator, Sequence
 
 import numpy as np
 
+from .backoff import Backoff
 from .candidates import (INSTRUCTION_KINDS, RULE_FAMILIES, Admissible, BaseFeatureCache, Candidate, ComposedSymbols,
                          Generator, PhraseLexicon, Source, WorldFeatures)
 from .discourse import Context, advance
@@ -147,6 +148,14 @@ def _kbest(zl: list[float], k: int, lc: list[float] | None) -> list[tuple[float,
     return out
 
 
+def learned_lemmas(model: Model) -> dict[str, int]:
+    """Lemmas the model has weights for (``l=`` features), with their training counts."""
+    counts: dict[str, int] = {}
+    for _w, (c, lemma) in model.meta.get("vocabulary", {}).items():
+        counts[lemma] = counts.get(lemma, 0) + int(c)
+    return {f[2:]: counts.get(f[2:], 2) for f in model.ling if f.startswith("l=")}
+
+
 class Grounder:
     """Grounds parsed sentences with a trained :class:`Model`."""
 
@@ -177,6 +186,16 @@ class Grounder:
             from .spelling import Speller
             sp = self._speller = Speller(self.model.meta.get("vocabulary", {}), self.lexicon)
         return sp
+
+    @property
+    def backoff(self) -> Backoff | None:
+        """Stand-ins for words the model never learned (None without a lexicon)."""
+        bo = getattr(self, "_backoff", False)
+        if bo is False:
+            bo = self._backoff = None
+            if self.lexicon is not None and self.lexicon.wordnet is not None:
+                bo = self._backoff = Backoff(learned_lemmas(self.model), self.lexicon)
+        return bo
 
     @property
     def hierarchical(self) -> bool:
@@ -217,7 +236,7 @@ class Grounder:
         said_parse_ms = sent.parse_ms
         sent = self.speller.fix(sent)
         reparse_ms = sent.parse_ms - said_parse_ms
-        views = phrase_views(sent, self.lexicon, first)
+        views = phrase_views(sent, self.lexicon, first, self.backoff)
         two_pass = needs_local(sent)
         # What both passes share: each phrase's scores, lexicon and first-pass admissible set, and, when
         # there is a second pass, the candidates and logits of every phrase it regenerates from exactly
@@ -239,7 +258,7 @@ class Grounder:
         dict, the candidates and logits already computed for the same inputs (within one sentence, whose
         world, context and extra sources are fixed)."""
         if shared is None:
-            shared = _Shared(phrase_views(sent, self.lexicon, first), {})
+            shared = _Shared(phrase_views(sent, self.lexicon, first, self.backoff), {})
         wf = self.world_features(world)
         views = shared.views
         ctx_used = ctx if self.contextual else Context()

@@ -317,7 +317,8 @@ def test_lexical_holdout_scores_only_sentences_with_held_out_words_in_both_segme
 def test_train_fits_a_small_corpus_and_the_model_file_round_trips(tmp_path):
     from corpora.format import load_corpus
     from lang2ltl.train import train
-    entries = [e for e in load_corpus() if e.world_id in ("sort-01", "sort-02")][:8]
+    # by id, so that entries added later (with later ids) do not change the sample
+    entries = sorted((e for e in load_corpus() if e.world_id in ("sort-01", "sort-02")), key=lambda e: e.id)[:8]
     model = train(entries, max_iter=150, rounds=1)
     path = tmp_path / "m.json"
     model.save(path)
@@ -608,4 +609,31 @@ def test_a_region_on_the_cube_being_moved_is_also_read_as_its_same_coloured_twin
     plain = {str(c.symbol) for c in _gen("VP", [_src("b1", "NP", (4, 15)), _src("on(r2)", "PP", (16, 30))],
                                          is_root=True)}
     assert "place(object=b1, region=on(r2))" in plain and "place(object=b1, region=on(r1))" not in plain
+
+
+def test_an_unlearned_word_backs_off_to_the_nearest_learned_lemma(parser):
+    """"grab" never occurs in training (a lexical-holdout word); WordNet and the thesaurus relate it to the
+    learned "take" and "catch", whose lemma features it then also carries. A learned word, an adverb,
+    and a word WordNet lacks are never backed off, and without a back-off the features are unchanged."""
+    from lang2ltl.backoff import Backoff
+    from lang2ltl.lexicon import load_lexicon
+    known = {"take": 200, "catch": 3, "put": 500, "bin": 300, "container": 6, "then": 400, "also": 20}
+    bo = Backoff(known, load_lexicon())
+    assert "take" in bo.lemmas_for("grab", "VERB")
+    assert "container" in bo.lemmas_for("basket", "NOUN")
+    assert bo.lemmas_for("take", "VERB") == ()          # learned
+    assert bo.lemmas_for("too", "ADV") == ()            # adverbs stay as they are
+    assert bo.lemmas_for("blicket", "NOUN") == ()       # not in WordNet
+    sent = parser.parse("grab the red cube").sentences[0]
+    with_bo = phrase_views(sent, None, True, bo)[sent.root.id]
+    plain = phrase_views(sent, None, True)[sent.root.id]
+    assert "l=take" in with_bo.ling and "h=take" in with_bo.ling and "l=take" not in plain.ling
+    assert "take" in with_bo.content_words and set(plain.ling) <= set(with_bo.ling)
+
+
+def test_the_grounder_backs_off_only_words_its_model_did_not_learn(grounder):
+    learned = infer.learned_lemmas(grounder.model)
+    assert "put" in learned and "grab" not in learned     # the shipped model never saw the held-out words
+    assert grounder.backoff.lemmas_for("put", "VERB") == ()
+    assert grounder.backoff.lemmas_for("grab", "VERB")
 

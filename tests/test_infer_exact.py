@@ -26,12 +26,11 @@ class ReferenceGrounder(Grounder):
 
     def ground_sentence(self, sent, world, ctx, first=False, extra_sources=()):
         evals0 = self.factor_evaluations
-        said = sent
-        sent = self.speller.fix(sent)
+        sent = self.speller.fix(sent)   # the result carries the repaired sentence, whose phrases it grounds
         generated: dict = {}
         first_pass = self._ref_search(sent, world, ctx, first, extra_sources, None, generated)
         if needs_local(sent):
-            views = phrase_views(sent, self.lexicon, first)
+            views = phrase_views(sent, self.lexicon, first, self.backoff)
             best = first_pass[sent.root.id][0].groundings()
             hyps = self._ref_search(sent, world, ctx, first, extra_sources, local_sources(sent, views, best),
                                     generated)
@@ -40,12 +39,12 @@ class ReferenceGrounder(Grounder):
         best = hyps[sent.root.id][0]
         phrases = best.groundings()
         probs = {pid: dict(pp) for pid, pp in best.probs}
-        return SentenceResult(said, phrases[sent.root.id], phrases, probs, best.logp,
+        return SentenceResult(sent, phrases[sent.root.id], phrases, probs, best.logp,
                               self.factor_evaluations - evals0, 0.0)
 
     def _ref_search(self, sent, world, ctx, first, extra_sources, local, generated):
         wf = self.world_features(world)
-        views = phrase_views(sent, self.lexicon, first)
+        views = phrase_views(sent, self.lexicon, first, self.backoff)
         ctx_used = ctx if self.contextual else Context()
         hyps = {}
         rank_of = self._sym_rank()[0]
