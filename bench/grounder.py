@@ -16,7 +16,9 @@ Sections (each prints a table; all are saved to bench/results/grounder.{md,json}
 - speed: grounding and parse ms per sentence (median, p95) on the corpus worlds (up to 8 cubes); MDCG
   against flat DCG on every monologue of 2 or more sentences (factor evaluations and wall-clock).
 - scaling: HDCG against DCG on test worlds with distractor cubes up to 16 and 32 (colours the world
-  lacks, placed so that every labelled relation still holds), with accuracy.
+  lacks, placed so that every labelled relation still holds), with accuracy. Entries whose expected
+  groundings a distractor could change are left out: labels over all cubes, and a cube described
+  without its colour ("the other one", "the one beside it"), which a distractor fits as well.
 - training: time to train on the whole corpus.
 """
 from __future__ import annotations
@@ -358,7 +360,28 @@ def with_distractors(e: Entry, n_total: int, seed: int) -> Entry | None:
     # labels that range over all cubes would change meaning: keep only entries without them
     if any("type=cube" in t for s in e.sentences for p in s.phrases for t in p.symbols):
         return None
+    # so would a cube described without its colour ("the other one", "the one beside it"): a distractor
+    # fits that description as well as the cube meant, so its expected grounding would not be unchanged
+    if _colourless_reference(e, e.world()):
+        return None
     return aug
+
+
+#: References that find their cube through the context, whatever else is on the table.
+_PRONOUNS = {"it", "them", "they", "that", "this", "those", "these", "that one", "this one"}
+
+
+def _colourless_reference(e: Entry, world) -> bool:
+    """Whether some phrase of ``e`` names a single cube without that cube's colour and is no pronoun."""
+    for s in e.sentences:
+        for p in s.phrases:
+            if len(p.symbols) != 1 or "(" in p.symbols[0] or p.symbols[0] not in world:
+                continue
+            o = world.get(p.symbols[0])
+            text = e.text[p.span[0]:p.span[1]].lower().strip(" ,.!?")
+            if o.is_cube and o.color and text not in _PRONOUNS and o.color not in text:
+                return True
+    return False
 
 
 def scaling(entries) -> None:
