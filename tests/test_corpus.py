@@ -61,6 +61,25 @@ def test_splits_are_by_world_and_the_lexical_holdout_never_leaks(corpus):
         assert i not in sp["test"]
 
 
+def test_the_held_back_phrasings_validate_and_no_model_trains_on_them(corpus):
+    """corpora/phrasings holds entries on training worlds that no split lists: the default training set
+    (train and dev) never includes them, they use no held-out word, and they pass the full validator."""
+    from corpora.format import CORPUS_DIR
+    from lang2ltl.default_model import training_entries
+    res = subprocess.run(CLI + ["corpus", "validate", "corpora/phrasings"], capture_output=True, text=True)
+    assert res.returncode == 0 and "0 problem(s)" in res.stderr, res.stdout[-2000:] + res.stderr[-500:]
+    held = load_corpus([CORPUS_DIR / "phrasings"])
+    assert len(held) >= 100
+    ids = {e.id for e in held}
+    assert not ids & {e.id for e in corpus} and not ids & {e.id for e in training_entries()}
+    sp = load_splits()
+    by_id = {e.id: e for e in corpus}
+    train_worlds = {by_id[i].world_id for i in sp["train"]}
+    assert {e.world_id for e in held} <= train_worlds
+    words = set(sp["lexical_words"])
+    assert not any(set(re.findall(r"[a-z]+", e.text.lower())) & words for e in held)
+
+
 def test_bracket_notation_round_trips(corpus):
     for e in corpus[:40]:
         back = from_bracket(to_bracket(e))[0]

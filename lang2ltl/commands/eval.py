@@ -9,7 +9,9 @@ HELP = "score the grounder on corpus splits: exact match, outcomes, per phrase a
 
 def add_arguments(p) -> None:
     p.add_argument("corpus", nargs="*", help="corpus files or directories (default: the shipped corpus)")
-    p.add_argument("--split", default="test", choices=("test", "dev", "lexical"))
+    p.add_argument("--split", default="test", choices=("test", "dev", "lexical", "all"),
+                   help="which entries to score; 'all' scores every entry of the corpus given (for example "
+                        "corpora/phrasings, which no split lists)")
     p.add_argument("--model", help="model file (default: the shipped model)")
     p.add_argument("--folds", type=int, default=None, help="cross-validate within train and dev, folds by world")
     p.add_argument("--beam", type=int, default=None)
@@ -33,7 +35,7 @@ def run(args) -> int:
         report = fold_evaluation(pool, args.folds, beam=args.beam, mode=args.mode)
     else:
         wanted = set(splits.get(args.split, []))
-        chosen = [e for e in entries if e.id in wanted]
+        chosen = list(entries) if args.split == "all" else [e for e in entries if e.id in wanted]
         if not chosen:
             print(f"lang2ltl eval: error: the {args.split} split has no entries here", file=sys.stderr)
             return 2
