@@ -116,3 +116,18 @@ def test_corpus_validate_reports_problems_with_exit_1(tmp_path):
     path.write_text(json.dumps(good.to_json()) + "\n")
     res = subprocess.run(CLI + ["corpus", "validate", str(path)], capture_output=True, text=True)
     assert res.returncode == 1 and "bad.jsonl:1: t-1: final state differs" in res.stdout
+
+
+def test_eval_split_all_scores_every_entry_of_the_corpus_given(tmp_path):
+    """`lang2ltl eval FILE --split all` scores entries that no split lists (the held-back phrasings)."""
+    from corpora.format import CORPUS_DIR
+    lines = (CORPUS_DIR / "phrasings" / "round10_a.jsonl").read_text().splitlines()[:2]
+    f = tmp_path / "two.jsonl"
+    f.write_text("\n".join(lines) + "\n")
+    n = sum(len(json.loads(x)["sentences"]) for x in lines)
+    res = subprocess.run(CLI + ["eval", str(f), "--split", "all", "--no-outcomes", "--json"],
+                         capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr[-500:]
+    assert json.loads(res.stdout)["sentences"] == n
+    none = subprocess.run(CLI + ["eval", str(f), "--no-outcomes"], capture_output=True, text=True)
+    assert none.returncode == 2 and "no entries" in none.stderr   # the test split lists none of them
