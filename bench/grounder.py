@@ -5,7 +5,8 @@
 
 Sections (each prints a table; all are saved to bench/results/grounder.{md,json}):
 
-- accuracy: the shipped model on the test split (per task), dev and the lexical holdout: sentence
+- accuracy: the shipped model on the test split (per task), dev, the lexical holdout and the held-back
+  phrasings (corpora/phrasings: towers, "do the same", staying put, follow-ups; no model trains on them): sentence
   exact match (corpus, learned and spaCy segmentation), monologue exact match, final-state match
   (corpus and learned segmentation), per phrase.
 - segmentation: the learned sentence segmenter against spaCy's boundaries (boundary precision, recall,
@@ -92,6 +93,14 @@ def accuracy(entries, grounder) -> None:
                      pct(rep.sentence_accuracy_spacy), pct(rep.monologue_accuracy), pct(rep.final_state_accuracy),
                      pct(rep.final_state_accuracy_segmented), pct(rep.phrase_accuracy),
                      ", ".join(f"{k} {pct(v)}" for k, v in rep.by_task.items())])
+    # phrasings no split lists and no model trains on (corpora/phrasings, on training worlds)
+    from corpora.format import CORPUS_DIR
+    held = load_corpus([CORPUS_DIR / "phrasings"])
+    rep = evaluate_entries(grounder, held, outcomes=True, spacy_segmentation=False)
+    res["phrasings"] = {k: v for k, v in rep.to_json().items() if k != "errors"}
+    rows.append(["phrasings (held back)", len(held), rep.sentences, pct(rep.sentence_accuracy), "", "",
+                 pct(rep.monologue_accuracy), pct(rep.final_state_accuracy), "", pct(rep.phrase_accuracy),
+                 ", ".join(f"{k} {pct(v)}" for k, v in rep.by_task.items())])
     table(["split", "monologues", "sentences", "sentence exact", "sentence exact (learned segmentation)",
            "sentence exact (spaCy segmentation)", "monologue exact", "final state",
            "final state (learned segmentation)", "phrase", "by task"], rows)
