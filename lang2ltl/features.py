@@ -14,7 +14,6 @@ feature on its own.
 from __future__ import annotations
 
 from dataclasses import dataclass
-
 from typing import TYPE_CHECKING
 
 from .lexicon import Lexicon
