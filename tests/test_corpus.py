@@ -128,6 +128,8 @@ def test_eval_split_all_scores_every_entry_of_the_corpus_given(tmp_path):
     res = subprocess.run(CLI + ["eval", str(f), "--split", "all", "--no-outcomes", "--json"],
                          capture_output=True, text=True)
     assert res.returncode == 0, res.stderr[-500:]
-    assert json.loads(res.stdout)["sentences"] == n
+    out = json.loads(res.stdout)
+    assert out["sentences"] == n
+    assert out["final_state_accuracy"] is None    # skipped, not reported as 0
     none = subprocess.run(CLI + ["eval", str(f), "--no-outcomes"], capture_output=True, text=True)
     assert none.returncode == 2 and "no entries" in none.stderr   # the test split lists none of them

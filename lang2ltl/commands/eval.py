@@ -46,6 +46,8 @@ def run(args) -> int:
                                lexical_words=splits.get("lexical_words") if args.split == "lexical" else None)
         bar.close()
         report = rep.to_json()
+        if args.no_outcomes:  # not measured, rather than a misleading 0
+            report["final_state_accuracy"] = report["final_state_accuracy_segmented"] = None
         report["split"] = args.split
         report["model"] = args.model or "shipped"
     if args.plot:
@@ -59,5 +61,5 @@ def run(args) -> int:
         for k, v in report.items():
             if k in ("errors",):
                 continue
-            print(f"{k}: {v}")
+            print(f"{k}: {'skipped (--no-outcomes)' if v is None else v}")
     return 0
