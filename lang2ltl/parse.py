@@ -305,7 +305,8 @@ def _check_spans(text: str, spans: Sequence[tuple[int, int]]) -> None:
 
 
 # --------------------------------------------------------------------------- conversion
-def _phrase_type(tok, parent_dep: str | None) -> str:
+def _phrase_type(tok, parent_dep: str | None, stranded: bool = False, is_stranded: bool = False) -> str:
+    """``stranded``: the token is a preposition with a :func:`_stranded_object`; ``is_stranded``: it is one."""
     pos, dep = tok.pos_, tok.dep_
     if dep == "neg":
         return "NEG"
@@ -313,10 +314,10 @@ def _phrase_type(tok, parent_dep: str | None) -> str:
         return "PRT"
     if pos == "INTJ" or dep == "intj":
         return "INTJ"
-    has_obj = any(c.dep_ in ("pobj", "pcomp") for c in tok.children) or _stranded_object(tok) is not None
+    has_obj = stranded or any(c.dep_ in ("pobj", "pcomp") for c in tok.children)
     if pos == "ADP" or dep in ("prep", "agent"):
         return "PP" if has_obj else ("PRT" if dep == "prt" else "ADVP")
-    if tok.head.i != tok.i and _index_of(_stranded_object(tok.head)) == tok.i:
+    if is_stranded:
         return "NP"
     if pos in _VERBAL_POS or (dep == "ROOT" and pos not in _NOMINAL_POS and pos not in ("ADV", "ADJ")):
         if dep in _CLAUSE_DEPS and dep != "xcomp" or any(c.dep_ == "mark" for c in tok.children):
@@ -348,16 +349,10 @@ def _stranded_object(tok):
     return after[-1] if after else None
 
 
-def _index_of(tok) -> int:
-    return -1 if tok is None else tok.i
-
-
 def _owns(tok, child) -> bool:
     """Whether ``child`` is a word of ``tok``'s phrase rather than a phrase of its own."""
     if child.is_punct or child.is_space:
         return True
-    if _index_of(_stranded_object(tok)) == child.i:
-        return False
     dep = child.dep_
     if dep == "neg":
         return False
@@ -392,15 +387,20 @@ def _convert(index: int, text: str | None, start: int, end: int, doc, parse_ms: 
     roots = [t for t in doc if t.head.i == t.i and not t.is_space]
     phrases: list[dict[str, Any]] = []
 
-    def build(tok, parent_id: str | None, parent_dep: str | None) -> str:
+    def build(tok, parent_id: str | None, parent_dep: str | None, is_stranded: bool = False) -> str:
         pid = f"s{index}.p{len(phrases)}"
-        node: dict[str, Any] = {"id": pid, "type": _phrase_type(tok, parent_dep), "head": tok.i,
-                                "words": [tok.i], "children": [], "parent": parent_id}
+        obj = _stranded_object(tok)
+        obj_i = -1 if obj is None else obj.i   # spaCy makes a new Token per access: compare indices
+        node: dict[str, Any] = {"id": pid, "type": _phrase_type(tok, parent_dep, obj is not None, is_stranded),
+                                "head": tok.i, "words": [tok.i], "children": [], "parent": parent_id}
         phrases.append(node)
         neg_aux = []
         for child in tok.children:
             if child.dep_ == "neg":
                 neg_aux.append(child)
+                continue
+            if child.i == obj_i:  # a phrase of its own, the PP's noun phrase
+                node["children"].append(build(child, pid, child.dep_, True))
                 continue
             if _owns(tok, child):
                 if child.dep_ in ("aux",) and any(c.dep_ == "neg" for c in tok.children) \
