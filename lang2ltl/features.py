@@ -119,8 +119,9 @@ def phrase_views(sent: Sentence, lexicon: Lexicon | None, first_sentence: bool,
         for t in own:
             feats.append(f"w={t.lower}")
             feats.append(f"l={t.lemma}")
-            feats += [f"l={k}" for k in substitute(t)]
-            subs += substitute(t)
+            stand_ins = substitute(t)
+            feats += [f"l={k}" for k in stand_ins]
+            subs += stand_ins
             feats.append(f"p={t.pos}")
             if t.tag in _DEGREE:
                 feats.append(_DEGREE[t.tag])

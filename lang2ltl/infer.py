@@ -187,15 +187,12 @@ class Grounder:
             sp = self._speller = Speller(self.model.meta.get("vocabulary", {}), self.lexicon)
         return sp
 
-    @property
+    @functools.cached_property
     def backoff(self) -> Backoff | None:
         """Stand-ins for words the model never learned (None without a lexicon)."""
-        bo = getattr(self, "_backoff", False)
-        if bo is False:
-            bo = self._backoff = None
-            if self.lexicon is not None and self.lexicon.wordnet is not None:
-                bo = self._backoff = Backoff(learned_lemmas(self.model), self.lexicon)
-        return bo
+        if self.lexicon is not None and self.lexicon.wordnet is not None:
+            return Backoff(learned_lemmas(self.model), self.lexicon)
+        return None
 
     @property
     def hierarchical(self) -> bool:
