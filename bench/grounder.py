@@ -38,7 +38,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import lang2ltl  # noqa: E402,F401
-from corpora.format import Entry, PhraseAnnotation, SentenceAnnotation, load_corpus  # noqa: E402
+from corpora.format import CORPUS_DIR, Entry, PhraseAnnotation, SentenceAnnotation, load_corpus  # noqa: E402
 from corpora.splits import load_splits, training_ids  # noqa: E402
 from corpora.validate import check_relations  # noqa: E402
 from lang2ltl.default_model import load_model  # noqa: E402
@@ -94,7 +94,6 @@ def accuracy(entries, grounder) -> None:
                      pct(rep.final_state_accuracy_segmented), pct(rep.phrase_accuracy),
                      ", ".join(f"{k} {pct(v)}" for k, v in rep.by_task.items())])
     # phrasings no split lists and no model trains on (corpora/phrasings, on training worlds)
-    from corpora.format import CORPUS_DIR
     held = load_corpus([CORPUS_DIR / "phrasings"])
     rep = evaluate_entries(grounder, held, outcomes=True, spacy_segmentation=False)
     res["phrasings"] = {k: v for k, v in rep.to_json().items() if k != "errors"}
@@ -371,7 +370,7 @@ def with_distractors(e: Entry, n_total: int, seed: int) -> Entry | None:
         return None
     # so would a cube described without its colour ("the other one", "the one beside it"): a distractor
     # fits that description as well as the cube meant, so its expected grounding would not be unchanged
-    if _colourless_reference(e, e.world()):
+    if _colourless_reference(e, w):
         return None
     return aug
 
