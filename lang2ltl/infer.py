@@ -35,7 +35,7 @@ from typing import Iterable, Iterator, Sequence
 
 import numpy as np
 
-from .backoff import Backoff
+from .backoff import MIN_COUNT, Backoff
 from .candidates import (INSTRUCTION_KINDS, RULE_FAMILIES, Admissible, BaseFeatureCache, Candidate, ComposedSymbols,
                          Generator, PhraseLexicon, Source, WorldFeatures)
 from .discourse import Context, advance
@@ -149,11 +149,12 @@ def _kbest(zl: list[float], k: int, lc: list[float] | None) -> list[tuple[float,
 
 
 def learned_lemmas(model: Model) -> dict[str, int]:
-    """Lemmas the model has weights for (``l=`` features), with their training counts."""
+    """Lemmas the model has weights for (``l=`` features), with their training counts (a lemma the vocabulary
+    lists under no word, as spaCy lemmatizes by context, counts as just often enough to stand in)."""
     counts: dict[str, int] = {}
     for _w, (c, lemma) in model.meta.get("vocabulary", {}).items():
         counts[lemma] = counts.get(lemma, 0) + int(c)
-    return {f[2:]: counts.get(f[2:], 2) for f in model.ling if f.startswith("l=")}
+    return {f[2:]: counts.get(f[2:], MIN_COUNT) for f in model.ling if f.startswith("l=")}
 
 
 class Grounder:
