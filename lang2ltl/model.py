@@ -281,6 +281,64 @@ class ActiveObjective:
         return value, self.S.T @ (self.C.T @ r) + l2 * theta
 
 
+class ThreadedObjective:
+    """:class:`ActiveObjective` with its work split over threads: the candidates and the cells in two
+    blocks of equal nonzeros each, every block's sparse products and loss terms in its own thread
+    (scipy's sparse products and numpy's large array operations release the GIL). The same value and
+    gradient, summed in another order (equal to about 1e-15, not bit for bit)."""
+
+    def __init__(self, base: ActiveObjective, workers: int) -> None:
+        from concurrent.futures import ThreadPoolExecutor
+        d = base.data
+        self.flat = base.flat
+        c_cuts, self.C = _row_blocks(base.C, workers)
+        s_cuts, self.S = _row_blocks(base.S, workers)
+        self.CT = [m.T for m in self.C]
+        self.ST = [m.T for m in self.S]
+        self.cells = list(zip(s_cuts, s_cuts[1:]))
+        self.terms = [(d.y[a:b] > 0, d.y[a:b], d.weight[a:b]) for a, b in zip(c_cuts, c_cuts[1:])]
+        self.pool = ThreadPoolExecutor(workers, thread_name_prefix="objective")
+
+    def _loss(self, k: int, u: np.ndarray) -> tuple[float, np.ndarray]:
+        z = self.C[k] @ u
+        pos, y, w = self.terms[k]
+        value = float(np.dot(w, np.logaddexp(0.0, -np.where(pos, z, -z))))
+        return value, self.CT[k] @ (w * (0.5 * (1.0 + np.tanh(0.5 * z)) - y))
+
+    def __call__(self, theta: np.ndarray, l2: float) -> tuple[float, np.ndarray]:
+        run = self.pool.map
+        u = np.concatenate(list(run(lambda S: S @ theta, self.S)))
+        parts = list(run(self._loss, range(len(self.C)), [u] * len(self.C)))
+        v = parts[0][1]
+        for _, g in parts[1:]:
+            v = v + g
+        grads = list(run(lambda k: self.ST[k] @ v[self.cells[k][0]:self.cells[k][1]], range(len(self.S))))
+        value = sum(x for x, _ in parts) + 0.5 * l2 * float(np.dot(theta, theta))
+        return value, sum(grads[1:], grads[0]) + l2 * theta
+
+    def close(self) -> None:
+        self.pool.shutdown()
+
+
+def _row_blocks(M: sp.csr_matrix, parts: int) -> tuple[list[int], list[sp.csr_matrix]]:
+    """``M`` cut into ``parts`` blocks of rows with about equal nonzeros, and the cut points."""
+    cuts = [0] + [int(np.searchsorted(M.indptr, M.nnz * k / parts)) for k in range(1, parts)] + [M.shape[0]]
+    cuts = sorted(set(min(max(c, 0), M.shape[0]) for c in cuts))
+    return cuts, [M[a:b] for a, b in zip(cuts, cuts[1:])]
+
+
+def objective_workers() -> int:
+    """Threads for the training objective: two on a machine with two or more cores."""
+    import os
+    return min(THREADS, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
+
+
+#: At most this many threads share the objective (its products are memory-bound: more gain little).
+THREADS = 2
+#: Below this many candidate rows the objective runs in one thread (threads cost more than they save).
+THREADED_MIN_ROWS = 50_000
+
+
 def _ones_csr(indices: np.ndarray, indptr: np.ndarray, shape: tuple[int, int]) -> sp.csr_matrix:
     """A 0/1 CSR matrix with the given (not re-sorted) pattern, in 32-bit indices when they fit."""
     dt = np.int32 if max(len(indices), shape[1]) < 2 ** 31 else np.int64
@@ -320,21 +378,30 @@ def active_pairs(data: Dataset, ling_names: Sequence[str] | None = None,
 
 
 def train_weights(data: Dataset, l2: float = 1.0, max_iter: int = 300, tol: float = 1e-5,
-                  init: np.ndarray | None = None, names: tuple[Sequence[str], Sequence[str]] | None = None
-                  ) -> tuple[np.ndarray, dict[str, Any]]:
+                  init: np.ndarray | None = None, names: tuple[Sequence[str], Sequence[str]] | None = None,
+                  threads: int | None = None) -> tuple[np.ndarray, dict[str, Any]]:
     """L-BFGS (scipy) on the objective, over the weights that can be nonzero; returns W and statistics.
 
     Weights of (l, q) pairs that never co-occur get a zero gradient and stay at
     zero under L2, so the optimizer only sees the active pairs: the same optimum,
-    with a parameter vector about a quarter of the size (:class:`ActiveObjective`).
+    with a parameter vector about a quarter of the size (:class:`ActiveObjective`). A large dataset's
+    objective runs in ``threads`` threads (default :func:`objective_workers`; :class:`ThreadedObjective`).
     """
     from scipy.optimize import minimize
     nl, nq = data.shape
     rows, cols = active_pairs(data, *(names or (None, None)))
     flat = rows * nq + cols
     x0 = np.zeros(len(flat)) if init is None else init.ravel()[flat]
-    res = minimize(ActiveObjective(data, flat), x0, args=(l2,), jac=True, method="L-BFGS-B",
-                   options={"maxiter": max_iter, "gtol": tol, "maxcor": 10})
+    fun = ActiveObjective(data, flat)
+    workers = objective_workers() if threads is None else threads
+    if workers > 1 and data.Q.shape[0] >= THREADED_MIN_ROWS:
+        fun = ThreadedObjective(fun, workers)
+    try:
+        res = minimize(fun, x0, args=(l2,), jac=True, method="L-BFGS-B",
+                       options={"maxiter": max_iter, "gtol": tol, "maxcor": 10})
+    finally:
+        if isinstance(fun, ThreadedObjective):
+            fun.close()
     W = np.zeros(nl * nq)
     W[flat] = res.x
     stats = {"iterations": int(res.nit), "evaluations": int(res.nfev), "objective": float(res.fun),

@@ -206,6 +206,12 @@ class Built:
     counts: list[int] = field(default_factory=list)
     rule_cands: list[list[list[str]]] = field(default_factory=list)
     rule_labels: list[list[int]] = field(default_factory=list)
+    #: (entry sentence index, phrase id) -> row of that phrase's own (not simulated-unseen) examples.
+    row_of: dict[tuple[int, str], int] = field(default_factory=dict)
+    #: True symbols the generator could not produce, per row.
+    missed: list[int] = field(default_factory=list)
+    #: Rows of ``first_round`` whose examples this round would repeat exactly (see :func:`build_examples`).
+    repeats: list[int] = field(default_factory=list)
     unreachable: int = 0
     positives: int = 0
     unaligned_spans: int = 0
@@ -238,11 +244,19 @@ def _unseen_variant(view, sent: Sentence, lexicon: Lexicon, rng: random.Random, 
 
 def build_examples(data: Sequence[AlignedSentence], anchors: dict[str, frozenset[str]], lexicon: Lexicon | None,
                    rules: bool = True, predicted: Sequence[dict[str, frozenset[Symbol]]] | None = None,
-                   unseen_rate: float = 0.0, avoid: Iterable[str] = (), seed: int = 0) -> Built:
+                   unseen_rate: float = 0.0, avoid: Iterable[str] = (), seed: int = 0,
+                   first_round: Built | None = None) -> Built:
     """Examples for every aligned phrase. Descendants' groundings are the true ones, or, with
     ``predicted`` (one mapping per sentence), what a first-round model predicted for them. With
     ``unseen_rate``, that share of phrases is also added with one word swapped for a lexicon
-    neighbour outside ``avoid`` (the lexical holdout's words are never used)."""
+    neighbour outside ``avoid`` (the lexical holdout's words are never used).
+
+    With ``predicted`` and ``first_round`` (what this function built from the true groundings), a phrase
+    whose descendants, later siblings and earlier phrases were predicted right would get the very examples
+    it got in the first round: it is not built again but listed in ``repeats`` (its first-round row), for
+    the caller to count those examples twice. Its simulated-unseen copy is still drawn and built."""
+    if first_round is not None and rules:
+        raise ValueError("a later round builds no rule examples: a repeated phrase would have none")
     b = Built()
     rng = random.Random(seed)
     avoid = set(avoid)
@@ -254,6 +268,7 @@ def build_examples(data: Sequence[AlignedSentence], anchors: dict[str, frozenset
         views = phrase_views(a.sentence, lexicon, a.first)
         children = a.gold if predicted is None else predicted[k]
         local = local_sources(a.sentence, views, children)
+        true_local = local_sources(a.sentence, views, a.gold) if first_round is not None else local
         for p in a.sentence.bottom_up():
             if p.id not in a.gold:
                 continue
@@ -264,27 +279,41 @@ def build_examples(data: Sequence[AlignedSentence], anchors: dict[str, frozenset
             keep = frozenset(sub for g in gold for sub in g.walk())
             sib = sibling_sources(a.sentence, views, p, {c: children.get(c, frozenset())
                                                          for c in _later_siblings(a.sentence, p)})
-            cands = Generator(wf, a.context, plex, view.type, view.span, desc, None, p.parent is None,
-                              keep=keep, local=local.get(p.id, ()), siblings=sib).generate()
-            have = {c.symbol for c in cands}
-            b.unreachable += len(gold - have)
-            b.positives += len(gold & have)
-            b.phrases += 1
-            b.ling.append(list(view.ling))
-            b.cands.append([sorted(c.feats) for c in cands])
-            b.labels.append([1 if c.symbol in gold else 0 for c in cands])
-            b.counts.append(len(gold & have))
-            rc, rl = [], []
-            if rules:
-                used = set()
-                for s in gold:
-                    used |= rule_symbols(s, a.world)
-                for fam, names in RULE_FAMILIES.items():
-                    for r in names:
-                        rc.append([f"rule={r}", f"rulefam={fam}"] + plex.features(r))
-                        rl.append(1 if r in used else 0)
-                b.rule_cands.append(rc)
-                b.rule_labels.append(rl)
+            row = first_round.row_of.get((k, p.id)) if first_round is not None else None
+            if row is not None and local.get(p.id, []) == true_local.get(p.id, []) \
+                    and desc == _sources(a.sentence, views, p, a.gold) \
+                    and sib == sibling_sources(a.sentence, views, p, {c: a.gold.get(c, frozenset())
+                                                                      for c in _later_siblings(a.sentence, p)}):
+                b.repeats.append(row)
+                b.unreachable += first_round.missed[row]
+                b.positives += first_round.counts[row]
+                b.phrases += 1
+                rl = []
+            else:
+                cands = Generator(wf, a.context, plex, view.type, view.span, desc, None, p.parent is None,
+                                  keep=keep, local=local.get(p.id, ()), siblings=sib).generate()
+                have = {c.symbol for c in cands}
+                b.unreachable += len(gold - have)
+                b.positives += len(gold & have)
+                b.phrases += 1
+                b.row_of[k, p.id] = len(b.ling)
+                b.missed.append(len(gold - have))
+                b.ling.append(list(view.ling))
+                b.cands.append([sorted(c.feats) for c in cands])
+                b.labels.append([1 if c.symbol in gold else 0 for c in cands])
+                b.counts.append(len(gold & have))
+                rl = []
+                if rules:
+                    used = set()
+                    for s in gold:
+                        used |= rule_symbols(s, a.world)
+                    rc = []
+                    for fam, names in RULE_FAMILIES.items():
+                        for r in names:
+                            rc.append([f"rule={r}", f"rulefam={fam}"] + plex.features(r))
+                            rl.append(1 if r in used else 0)
+                    b.rule_cands.append(rc)
+                    b.rule_labels.append(rl)
             if unseen_rate and lexicon is not None and rng.random() < unseen_rate:
                 variant = _unseen_variant(view, a.sentence, lexicon, rng, avoid)
                 if variant is not None:
@@ -292,6 +321,7 @@ def build_examples(data: Sequence[AlignedSentence], anchors: dict[str, frozenset
                     vplex = PhraseLexicon(vwords, anchors, lexicon, cache)
                     vc = Generator(wf, a.context, vplex, view.type, view.span, desc, None, p.parent is None,
                                    keep=keep, local=local.get(p.id, ()), siblings=sib).generate()
+                    b.missed.append(len(gold - {c.symbol for c in vc}))
                     b.ling.append(vling)
                     b.cands.append([sorted(c.feats) for c in vc])
                     b.labels.append([1 if c.symbol in gold else 0 for c in vc])
@@ -416,6 +446,11 @@ def extend_dataset(ds: Dataset, ds_sym: dict[str, int], ling_lists, cand_lists, 
                    np.concatenate([ds.weight, new.weight]))
 
 
+def repeat_weights(n_phrases: int, repeats: Sequence[int]) -> np.ndarray:
+    """Per phrase row: 1 plus how often ``repeats`` lists it (its examples count that many times)."""
+    return 1.0 + np.bincount(np.asarray(repeats, dtype=np.int64), minlength=n_phrases)[:n_phrases]
+
+
 @contextmanager
 def _collector_paused() -> Iterator[None]:
     """The cyclic garbage collector off for a while. Training allocates millions of small container objects
@@ -480,18 +515,20 @@ def train(entries: Sequence, l2: float = L2, max_iter: int = MAX_ITER, negative_
         predicted = predict_phrases(g, data)
         t_predict = time.perf_counter()
         b2 = build_examples(data, anchors, lex, rules=False, predicted=predicted, unseen_rate=unseen_rate,
-                            avoid=avoid, seed=1)
+                            avoid=avoid, seed=1, first_round=built)
         if families:
             b2.ling = [[f for f in fl if not f.startswith(drop)] for fl in b2.ling]
             b2.cands = [[[f for f in c if not f.startswith(drop)] for c in cs] for cs in b2.cands]
         ling_all = built.ling + b2.ling
-        ling2 = _index(ling_all, MIN_LING_COUNT)
+        # a repeated phrase counts twice, as its examples do
+        ling2 = _index(ling_all + [built.ling[r] for r in b2.repeats], MIN_LING_COUNT)
         sym2 = _symbol_index(b2.cands, sym_index)
         init = np.zeros((len(ling2), len(sym2)))
         li = np.array([ling2[f] for f in ling_index]), np.array([ling_index[f] for f in ling_index])
         sj = [(sym2[f], j) for f, j in sym_index.items() if f in sym2]
         init[np.ix_(li[0], [a for a, _ in sj])] = W[np.ix_(li[1], [b for _, b in sj])]
         ds = extend_dataset(ds, sym_index, ling_all, b2.cands, b2.labels, ling2, sym2, negative_rate, rng)
+        ds.weight *= repeat_weights(len(ling_all), b2.repeats)[ds.phrase]
         W, stats2 = train_weights(ds, l2=l2, max_iter=max_iter, init=init, names=(_names(ling2), _names(sym2)))
         RW2 = np.zeros((len(ling2), RW.shape[1]))
         RW2[li[0]] = RW[li[1]]
@@ -501,7 +538,8 @@ def train(entries: Sequence, l2: float = L2, max_iter: int = MAX_ITER, negative_
         built.unreachable += b2.unreachable
     t1 = time.perf_counter()
     meta = {"entries": [e.id for e in entries], "sentences": len(data), "phrases": built.phrases,
-            "examples": int(ds.y.size), "positives": built.positives, "unreachable": built.unreachable,
+            "examples": int(round(float(ds.weight.sum()))) if negative_rate == 1.0 else int(ds.y.size),
+            "example_rows": int(ds.y.size), "repeated_phrases": len(b2.repeats) if rounds >= 2 else 0, "positives": built.positives, "unreachable": built.unreachable,
             "unaligned_spans": built.unaligned_spans, "l2": l2, "negative_rate": negative_rate,
             "dropped_families": list(families), "unseen_rate": unseen_rate, "optimizer": stats, "optimizer_round2": stats2, "rounds": rounds,
             "rule_optimizer": rstats,

@@ -136,6 +136,37 @@ def test_active_objective_is_bit_identical_to_the_objective():
         assert got_value == value and np.array_equal(got_grad, grad[flat])
 
 
+@pytest.mark.parametrize("workers", [2, 3])
+def test_threaded_objective_equals_the_active_objective(workers, monkeypatch):
+    """Split over threads in blocks of candidates and cells, the objective sums the same terms in another
+    order; train_weights with threads reaches the weights of one thread."""
+    from lang2ltl.model import ThreadedObjective, train_weights
+    rng = np.random.default_rng(7)
+    L = sp.csr_matrix((rng.random((30, 9)) < 0.4).astype(float))
+    n_c, n_q = 400, 8
+    Q = sp.csr_matrix((rng.random((n_c, n_q)) < 0.4).astype(float))
+    data = Dataset(L, Q, rng.integers(0, 30, n_c), (rng.random(n_c) < 0.3).astype(float), rng.random(n_c) + 0.5)
+    rows, cols = active_pairs(data)
+    flat = rows * n_q + cols
+    serial = ActiveObjective(data, flat)
+    threaded = ThreadedObjective(serial, workers)
+    try:
+        assert len(threaded.C) == workers and sum(c.shape[0] for c in threaded.C) == n_c
+        for _ in range(3):
+            theta = rng.normal(0, 0.7, len(flat))
+            (v1, g1), (v2, g2) = serial(theta, 0.3), threaded(theta, 0.3)
+            assert v2 == pytest.approx(v1, rel=1e-13) and np.allclose(g2, g1, rtol=1e-12, atol=1e-13)
+    finally:
+        threaded.close()
+    from lang2ltl import model as model_mod
+    monkeypatch.setattr(model_mod, "THREADED_MIN_ROWS", 1)
+    calls = []
+    monkeypatch.setattr(ThreadedObjective, "close", lambda self: calls.append(self) or self.pool.shutdown())
+    one, _ = train_weights(data, max_iter=40, threads=1)
+    two, _ = train_weights(data, max_iter=40, threads=workers)
+    assert len(calls) == 1 and np.allclose(one, two, atol=1e-7) and np.abs(one).max() > 0.1
+
+
 def test_gradient_matches_finite_differences():
     rng = np.random.default_rng(0)
     data = _tiny_dataset(rng)
@@ -558,6 +589,51 @@ def test_round_two_dataset_extends_round_one_as_if_indexed_anew():
     assert np.array_equal(got.Q.indices, want.Q.indices) and np.array_equal(got.Q.indptr, want.Q.indptr)
     for name in ("phrase", "y", "weight"):
         assert np.array_equal(getattr(got, name), getattr(want, name))
+
+
+def test_round_two_counts_phrases_it_would_repeat_instead_of_building_them_again():
+    """A phrase whose descendants, later siblings and earlier phrases the first round predicted right gets
+    the same examples in round 2: it is listed as a repeat of its round-1 row, and counting that row twice
+    gives the objective that building it again does. A wrong prediction is built again."""
+    import collections
+    from corpora.format import load_corpus
+    from lang2ltl import train as train_mod
+    from lang2ltl.lexicon import load_lexicon
+    from lang2ltl.model import objective
+    entries = load_corpus(None)[:12]
+    data = train_mod.aligned_sentences(entries)
+    lex = load_lexicon()
+    anchors = train_mod.learn_anchors(data)
+    b1 = train_mod.build_examples(data, anchors, lex, unseen_rate=0.25)
+    g = Grounder(load_model(), mode="mdcg")
+    predicted = train_mod.predict_phrases(g, data, workers=1)
+    full = train_mod.build_examples(data, anchors, lex, rules=False, predicted=predicted, unseen_rate=0.25, seed=1)
+    rep = train_mod.build_examples(data, anchors, lex, rules=False, predicted=predicted, unseen_rate=0.25, seed=1,
+                                   first_round=b1)
+    assert rep.repeats and len(rep.ling) + len(rep.repeats) == len(full.ling) and not full.repeats
+    assert (rep.phrases, rep.positives, rep.unreachable) == (full.phrases, full.positives, full.unreachable)
+
+    def key(ling, cands, labels):
+        return tuple(ling), tuple(map(tuple, cands)), tuple(labels)
+    want = collections.Counter(key(*x) for x in zip(full.ling, full.cands, full.labels))
+    got = collections.Counter(key(*x) for x in zip(rep.ling, rep.cands, rep.labels))
+    got.update(key(b1.ling[r], b1.cands[r], b1.labels[r]) for r in rep.repeats)
+    assert got == want
+    # the same objective, from the weights
+    ling = train_mod._index(b1.ling + full.ling, 2)
+    sym = train_mod._symbol_index(b1.cands + full.cands)
+    ds_full = train_mod.to_dataset(b1.ling + full.ling, b1.cands + full.cands, b1.labels + full.labels, ling, sym)
+    ds_rep = train_mod.to_dataset(b1.ling + rep.ling, b1.cands + rep.cands, b1.labels + rep.labels, ling, sym)
+    ds_rep.weight *= train_mod.repeat_weights(len(b1.ling) + len(rep.ling), rep.repeats)[ds_rep.phrase]
+    assert train_mod._index(b1.ling + rep.ling + [b1.ling[r] for r in rep.repeats], 2) == ling
+    theta = np.random.default_rng(0).normal(size=ds_full.shape[0] * ds_full.shape[1]) * 0.1
+    (v1, g1), (v2, g2) = objective(theta, ds_full, 1.0), objective(theta, ds_rep, 1.0)
+    assert v1 == pytest.approx(v2, rel=1e-12) and np.allclose(g1, g2, rtol=1e-10, atol=1e-10)
+    # empty predictions repeat only phrases that read no other phrase's grounding
+    none = [{pid: frozenset() for pid in p} for p in predicted]
+    wrong = train_mod.build_examples(data, anchors, lex, rules=False, predicted=none, unseen_rate=0.25, seed=1,
+                                     first_round=b1)
+    assert len(wrong.repeats) < len(rep.repeats)
 
 
 def test_training_pauses_the_garbage_collector_and_restores_it():
