@@ -214,24 +214,31 @@ class Parser:
 
     def parse(self, text: str, sentences: Sequence[tuple[int, int]] | None = None) -> Parse:
         """Parse ``text``; ``sentences`` are caller-given ``[start, end)`` boundaries (optional)."""
-        check_text(text)
+        return self.parse_many([(text, sentences)])[0]
+
+    def parse_many(self, texts: Sequence[tuple[str, Sequence[tuple[int, int]] | None]]) -> list[Parse]:
+        """``parse`` of each (text, boundaries) pair, with all their sentences in one spaCy stream: spaCy
+        batches them, which takes about half the time of one stream per text, and parses the same. Each
+        sentence's ``parse_ms`` is the batch's time over its sentences."""
         t0 = time.perf_counter()
-        if sentences is None:
-            spans = self.segment(text)
-        else:
-            spans = [tuple(s) for s in sentences]
-            _check_spans(text, spans)
-        if len(spans) > MAX_SENTENCES:
-            raise TextTooLong(f"text has {len(spans)} sentences, over the limit of {MAX_SENTENCES}")
-        out = []
-        for idx, ((start, end), doc) in enumerate(zip(spans, self.nlp.pipe(text[s:e] for s, e in spans))):
-            t1 = time.perf_counter()
-            out.append(_convert(idx, text, start, end, doc, 0.0))
-            out[-1] = _with_time(out[-1], (time.perf_counter() - t1) * 1000)
-        total = (time.perf_counter() - t0) * 1000
-        per = total / max(1, len(out))
-        out = [_with_time(s, per) for s in out]
-        return Parse(text, tuple(out), total, self.model)
+        jobs = []
+        for text, sentences in texts:
+            check_text(text)
+            if sentences is None:
+                spans = self.segment(text)
+            else:
+                spans = [tuple(s) for s in sentences]
+                _check_spans(text, spans)
+            if len(spans) > MAX_SENTENCES:
+                raise TextTooLong(f"text has {len(spans)} sentences, over the limit of {MAX_SENTENCES}")
+            jobs.append((text, spans))
+        docs = iter(self.nlp.pipe(text[s:e] for text, spans in jobs for s, e in spans))
+        converted = [[_convert(idx, text, start, end, next(docs), 0.0) for idx, (start, end) in enumerate(spans)]
+                     for text, spans in jobs]
+        # the batch's time, shared evenly by its sentences (one text: that text's time)
+        per = (time.perf_counter() - t0) * 1000 / max(1, sum(len(c) for c in converted))
+        return [Parse(text, tuple(_with_time(s, per) for s in sents), per * len(sents), self.model)
+                for (text, _), sents in zip(jobs, converted)]
 
     def reparse(self, sent: Sentence, words: dict[int, str]) -> Sentence:
         """``sent`` parsed again with some of its tokens' words replaced (``words``: token index ->

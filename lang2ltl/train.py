@@ -22,19 +22,20 @@ import logging
 import random
 import time
 from collections import Counter, defaultdict
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any, Callable, Iterable, Iterator, Sequence
 
 import numpy as np
-import scipy.sparse as sp
 
-from .candidates import RULE_FAMILIES, Generator, PhraseLexicon, Source, WorldFeatures, lexical_properties, rule_symbols
+from .candidates import RULE_FAMILIES, BaseFeatureCache, Generator, PhraseLexicon, WorldFeatures, lexical_properties, rule_symbols
 from .discourse import Context, advance
+from .examples import Examples, linguistic_index, merge, symbol_index, to_dataset
 from .features import STOP, phrase_views
 from .infer import _later_siblings, _sources, local_sources, sibling_sources
 from .lexicon import Lexicon, load_lexicon
-from .model import Dataset, Model, train_counts, train_weights
+from .model import Model, train_counts, train_weights
 from .parse import Parser, Sentence
 from .spelling import Speller, vocabulary
 from .symbols import Symbol, parse_symbol
@@ -140,13 +141,24 @@ def align(text: str, sent: Sentence, annotated: Sequence[tuple[tuple[int, int], 
     return gold, len(annotated) - len(used_a)
 
 
+def _align_chunk(state: tuple, lo: int, hi: int) -> list[AlignedSentence]:
+    entries, parser, normalize, parses = state
+    return _aligned(entries[lo:hi], parser, normalize, parses[lo:hi] if parses is not None else None)
+
+
 def aligned_sentences(entries: Iterable, parser: Parser | None = None,
                       normalize: Callable[[Sentence], Sentence] | None = None,
-                      parses: Sequence | None = None) -> list[AlignedSentence]:
+                      parses: Sequence | None = None, workers: int | None = 1) -> list[AlignedSentence]:
     """Parse and align every sentence of the corpus entries (true context threaded through).
     ``normalize`` (spelling repair, :meth:`Speller.fix`) may parse a sentence again before alignment;
-    ``parses`` are the entries' parses when the caller has them already."""
-    parser = parser or Parser()
+    ``parses`` are the entries' parses when the caller has them already. Entries are independent:
+    with ``workers`` (None: as many as :func:`forked_map` uses) forked workers share them."""
+    entries = list(entries)
+    state = (entries, parser or Parser(), normalize, parses)
+    return [a for part in forked_map(_align_chunk, len(entries), state, workers) for a in part]
+
+
+def _aligned(entries: Sequence, parser: Parser, normalize, parses) -> list[AlignedSentence]:
     out = []
     for k, e in enumerate(entries):
         world = e.world()
@@ -196,28 +208,6 @@ def learn_anchors(data: Sequence[AlignedSentence]) -> dict[str, frozenset[str]]:
     return anchors
 
 
-@dataclass
-class Built:
-    """Examples in string form before indexing."""
-
-    ling: list[list[str]] = field(default_factory=list)
-    cands: list[list[list[str]]] = field(default_factory=list)
-    labels: list[list[int]] = field(default_factory=list)
-    counts: list[int] = field(default_factory=list)
-    rule_cands: list[list[list[str]]] = field(default_factory=list)
-    rule_labels: list[list[int]] = field(default_factory=list)
-    #: (entry sentence index, phrase id) -> row of that phrase's own (not simulated-unseen) examples.
-    row_of: dict[tuple[int, str], int] = field(default_factory=dict)
-    #: True symbols the generator could not produce, per row.
-    missed: list[int] = field(default_factory=list)
-    #: Rows of ``first_round`` whose examples this round would repeat exactly (see :func:`build_examples`).
-    repeats: list[int] = field(default_factory=list)
-    unreachable: int = 0
-    positives: int = 0
-    unaligned_spans: int = 0
-    phrases: int = 0
-
-
 def _unseen_variant(view, sent: Sentence, lexicon: Lexicon, rng: random.Random, avoid: set[str]):
     """The phrase with one content word swapped for a lexicon neighbour (``grab`` for ``take``), so the
     weights of the lexicon features are learned the way they are used: on words training never saw."""
@@ -242,125 +232,171 @@ def _unseen_variant(view, sent: Sentence, lexicon: Lexicon, rng: random.Random, 
     return ling, words
 
 
-def build_examples(data: Sequence[AlignedSentence], anchors: dict[str, frozenset[str]], lexicon: Lexicon | None,
-                   rules: bool = True, predicted: Sequence[dict[str, frozenset[Symbol]]] | None = None,
-                   unseen_rate: float = 0.0, avoid: Iterable[str] = (), seed: int = 0,
-                   first_round: Built | None = None) -> Built:
-    """Examples for every aligned phrase. Descendants' groundings are the true ones, or, with
-    ``predicted`` (one mapping per sentence), what a first-round model predicted for them. With
-    ``unseen_rate``, that share of phrases is also added with one word swapped for a lexicon
-    neighbour outside ``avoid`` (the lexical holdout's words are never used).
+@dataclass(frozen=True)
+class BuildSettings:
+    """What one round of example building uses besides the sentences."""
 
-    With ``predicted`` and ``first_round`` (what this function built from the true groundings), a phrase
-    whose descendants, later siblings and earlier phrases were predicted right would get the very examples
-    it got in the first round: it is not built again but listed in ``repeats`` (its first-round row), for
-    the caller to count those examples twice. Its simulated-unseen copy is still drawn and built."""
-    if first_round is not None and rules:
-        raise ValueError("a later round builds no rule examples: a repeated phrase would have none")
-    b = Built()
-    rng = random.Random(seed)
-    avoid = set(avoid)
+    anchors: dict[str, frozenset[str]]
+    lexicon: Lexicon | None
+    rules: bool = True
+    predicted: Sequence[dict[str, frozenset[Symbol]]] | None = None
+    unseen_rate: float = 0.0
+    avoid: frozenset[str] = frozenset()
+    seed: int = 0
+    first_round: Examples | None = None
+
+
+def _rule_candidates(plex: PhraseLexicon) -> list[list[str]]:
+    return [[f"rule={r}", f"rulefam={fam}"] + plex.features(r) for fam, names in RULE_FAMILIES.items() for r in names]
+
+
+def _rule_labels(gold: frozenset[Symbol], world: World) -> list[int]:
+    used: set[str] = set()
+    for s in gold:
+        used |= rule_symbols(s, world)
+    return [1 if r in used else 0 for names in RULE_FAMILIES.values() for r in names]
+
+
+def _build_range(data: Sequence[AlignedSentence], lo: int, hi: int, st: BuildSettings) -> Examples:
+    """The examples of sentences ``lo``..``hi`` (see :func:`build_examples`)."""
+    b = Examples()
     cache: dict = {}
+    base_cache = BaseFeatureCache()   # as the grounder keeps it: phrases of the same words share base features
     wf_cache: dict[int, WorldFeatures] = {}
-    for k, a in enumerate(data):
+    first = st.first_round
+    for k in range(lo, hi):
+        a = data[k]
+        rng = random.Random(f"{st.seed}:{k}")   # per sentence: the same draws however sentences are shared out
         b.unaligned_spans += a.unaligned_spans
         wf = wf_cache.setdefault(id(a.world), WorldFeatures(a.world))
-        views = phrase_views(a.sentence, lexicon, a.first)
-        children = a.gold if predicted is None else predicted[k]
+        views = phrase_views(a.sentence, st.lexicon, a.first)
+        children = a.gold if st.predicted is None else st.predicted[k]
         local = local_sources(a.sentence, views, children)
-        true_local = local_sources(a.sentence, views, a.gold) if first_round is not None else local
+        true_local = local_sources(a.sentence, views, a.gold) if first is not None else local
         for p in a.sentence.bottom_up():
             if p.id not in a.gold:
                 continue
             view = views[p.id]
-            plex = PhraseLexicon(view.content_words, anchors, lexicon, cache)
+            plex = PhraseLexicon(view.content_words, st.anchors, st.lexicon, cache, base_cache)
             desc = _sources(a.sentence, views, p, children)
             gold = a.gold[p.id]
             keep = frozenset(sub for g in gold for sub in g.walk())
-            sib = sibling_sources(a.sentence, views, p, {c: children.get(c, frozenset())
-                                                         for c in _later_siblings(a.sentence, p)})
-            row = first_round.row_of.get((k, p.id)) if first_round is not None else None
-            if row is not None and local.get(p.id, []) == true_local.get(p.id, []) \
-                    and desc == _sources(a.sentence, views, p, a.gold) \
-                    and sib == sibling_sources(a.sentence, views, p, {c: a.gold.get(c, frozenset())
-                                                                      for c in _later_siblings(a.sentence, p)}):
+            later = _later_siblings(a.sentence, p)
+            sib = sibling_sources(a.sentence, views, p, {c: children.get(c, frozenset()) for c in later})
+            row = first.row_of.get((k, p.id)) if first is not None else None
+            b.phrases += 1
+            if row is not None and local[p.id] == true_local[p.id] and desc == _sources(a.sentence, views, p, a.gold) \
+                    and sib == sibling_sources(a.sentence, views, p, {c: a.gold.get(c, frozenset()) for c in later}):
                 b.repeats.append(row)
-                b.unreachable += first_round.missed[row]
-                b.positives += first_round.counts[row]
-                b.phrases += 1
-                rl = []
+                b.unreachable += first.missed[row]
+                b.positives += first.counts[row]
             else:
                 cands = Generator(wf, a.context, plex, view.type, view.span, desc, None, p.parent is None,
-                                  keep=keep, local=local.get(p.id, ()), siblings=sib).generate()
+                                  keep=keep, local=local[p.id], siblings=sib).generate()
                 have = {c.symbol for c in cands}
                 b.unreachable += len(gold - have)
                 b.positives += len(gold & have)
-                b.phrases += 1
-                b.row_of[k, p.id] = len(b.ling)
-                b.missed.append(len(gold - have))
-                b.ling.append(list(view.ling))
-                b.cands.append([sorted(c.feats) for c in cands])
-                b.labels.append([1 if c.symbol in gold else 0 for c in cands])
-                b.counts.append(len(gold & have))
-                rl = []
-                if rules:
-                    used = set()
-                    for s in gold:
-                        used |= rule_symbols(s, a.world)
-                    rc = []
-                    for fam, names in RULE_FAMILIES.items():
-                        for r in names:
-                            rc.append([f"rule={r}", f"rulefam={fam}"] + plex.features(r))
-                            rl.append(1 if r in used else 0)
-                    b.rule_cands.append(rc)
-                    b.rule_labels.append(rl)
-            if unseen_rate and lexicon is not None and rng.random() < unseen_rate:
-                variant = _unseen_variant(view, a.sentence, lexicon, rng, avoid)
+                b.row_of[k, p.id] = b.add_phrase(view.ling, [c.feats for c in cands],
+                                                 [1 if c.symbol in gold else 0 for c in cands],
+                                                 len(gold & have), len(gold - have))
+                if st.rules:
+                    b.add_rules(_rule_candidates(plex), _rule_labels(gold, a.world))
+            if st.unseen_rate and st.lexicon is not None and rng.random() < st.unseen_rate:
+                variant = _unseen_variant(view, a.sentence, st.lexicon, rng, st.avoid)
                 if variant is not None:
                     vling, vwords = variant
-                    vplex = PhraseLexicon(vwords, anchors, lexicon, cache)
+                    vplex = PhraseLexicon(vwords, st.anchors, st.lexicon, cache, base_cache)
                     vc = Generator(wf, a.context, vplex, view.type, view.span, desc, None, p.parent is None,
-                                   keep=keep, local=local.get(p.id, ()), siblings=sib).generate()
-                    b.missed.append(len(gold - {c.symbol for c in vc}))
-                    b.ling.append(vling)
-                    b.cands.append([sorted(c.feats) for c in vc])
-                    b.labels.append([1 if c.symbol in gold else 0 for c in vc])
-                    b.counts.append(len(gold & {c.symbol for c in vc}))
-                    if rules:
-                        b.rule_cands.append([[f"rule={r}", f"rulefam={fam}"] + vplex.features(r)
-                                             for fam, names in RULE_FAMILIES.items() for r in names])
-                        b.rule_labels.append(rl)
+                                   keep=keep, local=local[p.id], siblings=sib).generate()
+                    vhave = {c.symbol for c in vc}
+                    b.add_phrase(vling, [c.feats for c in vc], [1 if c.symbol in gold else 0 for c in vc],
+                                 len(gold & vhave), len(gold - vhave))
+                    if st.rules:
+                        b.add_rules(_rule_candidates(vplex), _rule_labels(gold, a.world))
     return b
 
 
-#: Below this many sentences the round-2 predictions are made in this process (forking costs more).
+def _build_chunk(state: tuple, lo: int, hi: int) -> Examples:
+    data, settings = state
+    return _build_range(data, lo, hi, settings)
+
+
+def build_examples(data: Sequence[AlignedSentence], anchors: dict[str, frozenset[str]], lexicon: Lexicon | None,
+                   rules: bool = True, predicted: Sequence[dict[str, frozenset[Symbol]]] | None = None,
+                   unseen_rate: float = 0.0, avoid: Iterable[str] = (), seed: int = 0,
+                   first_round: Examples | None = None, workers: int | None = None) -> Examples:
+    """Examples for every aligned phrase. Descendants' groundings are the true ones, or, with
+    ``predicted`` (one mapping per sentence), what a first-round model predicted for them. With
+    ``unseen_rate``, that share of phrases is also added with one word swapped for a lexicon
+    neighbour outside ``avoid`` (the lexical holdout's words are never used), drawn per sentence
+    from ``seed``.
+
+    With ``predicted`` and ``first_round`` (what this function built from the true groundings), a phrase
+    whose descendants, later siblings and earlier phrases were predicted right would get the very examples
+    it got in the first round: it is not built again but listed in ``repeats`` (its first-round row), for
+    the caller to count those examples twice. Its simulated-unseen copy is still drawn and built.
+
+    Sentences are independent: on a multi-core machine forked workers share them, and the examples are
+    the same (:func:`forked_map`)."""
+    if first_round is not None and rules:
+        raise ValueError("a later round builds no rule examples: a repeated phrase would have none")
+    settings = BuildSettings(anchors, lexicon, rules, predicted, unseen_rate, frozenset(avoid), seed, first_round)
+    parts = forked_map(_build_chunk, len(data), (data, settings), workers)
+    return parts[0] if len(parts) == 1 else merge(parts)
+
+
+#: Below this many sentences work is done in this process (forking costs more).
 PARALLEL_MIN = 400
+#: Work is cut into this many ranges per worker, so that a worker that drew quick ones takes more.
+CHUNKS_PER_WORKER = 6
 _FORKED: tuple | None = None
 
 
-def _predict_chunk(bounds: tuple[int, int]) -> list[dict[str, frozenset[Symbol]]]:
-    g, data = _FORKED
-    return [g.ground_sentence(a.sentence, a.world, a.context, a.first).phrases for a in data[bounds[0]:bounds[1]]]
+def _run_forked(job: tuple[Callable, int, int]):
+    fn, lo, hi = job
+    return fn(_FORKED, lo, hi)
+
+
+def forked_map(fn: Callable[[Any, int, int], Any], n: int, state: Any, workers: int | None = None) -> list:
+    """``fn(state, lo, hi)`` over consecutive ranges covering ``0..n``, in order: in forked workers that
+    share ``state`` (inherited, not pickled) when the machine has two cores and there is enough work,
+    else in one call in this process."""
+    global _FORKED
+    import multiprocessing
+    import os
+    workers = workers if workers is not None else min(2, os.cpu_count() or 1)
+    if workers < 2 or n < PARALLEL_MIN or "fork" not in multiprocessing.get_all_start_methods():
+        return [fn(state, 0, n)]
+    step = -(-n // (CHUNKS_PER_WORKER * workers))
+    jobs = [(fn, i, min(i + step, n)) for i in range(0, n, step)]
+    _FORKED = state
+    try:
+        with multiprocessing.get_context("fork").Pool(workers) as pool:
+            return pool.map(_run_forked, jobs)
+    finally:
+        _FORKED = None
+
+
+def _predict_chunk(state: tuple, lo: int, hi: int) -> list[dict[str, frozenset[Symbol]]]:
+    g, data = state
+    return [g.ground_sentence(a.sentence, a.world, a.context, a.first).phrases for a in data[lo:hi]]
 
 
 def predict_phrases(g, data: Sequence[AlignedSentence], workers: int | None = None) -> list[dict[str, frozenset[Symbol]]]:
     """Every training sentence grounded by the first-round model (with its true context). Sentences are
     independent, so on a multi-core machine forked workers share them; the results are the same."""
-    global _FORKED
-    import multiprocessing
-    import os
-    workers = workers if workers is not None else min(2, os.cpu_count() or 1)
-    if workers < 2 or len(data) < PARALLEL_MIN or "fork" not in multiprocessing.get_all_start_methods():
-        return [g.ground_sentence(a.sentence, a.world, a.context, a.first).phrases for a in data]
-    step = -(-len(data) // (2 * workers))
-    chunks = [(i, min(i + step, len(data))) for i in range(0, len(data), step)]
-    _FORKED = (g, data)
-    try:
-        with multiprocessing.get_context("fork").Pool(workers) as pool:
-            parts = pool.map(_predict_chunk, chunks)
-    finally:
-        _FORKED = None
-    return [p for part in parts for p in part]
+    return [p for part in forked_map(_predict_chunk, len(data), (g, data), workers) for p in part]
+
+
+def _parse_chunk(state: tuple, lo: int, hi: int) -> list:
+    parser, entries = state
+    return parser.parse_many([(e.text, [x.span for x in e.sentences]) for e in entries[lo:hi]])
+
+
+def parse_entries(parser: Parser, entries: Sequence, workers: int | None = None) -> list:
+    """Every entry's text parsed with the corpus's sentence boundaries (in forked workers on a multi-core
+    machine; the parses are the same)."""
+    return [p for part in forked_map(_parse_chunk, len(entries), (parser, entries), workers) for p in part]
 
 
 def _names(index: dict[str, int]) -> list[str]:
@@ -370,85 +406,16 @@ def _names(index: dict[str, int]) -> list[str]:
     return out
 
 
-def _index(feature_lists: Iterable[Iterable[str]], min_count: int = 1) -> dict[str, int]:
-    counts: Counter = Counter()
-    for fl in feature_lists:
-        counts.update(set(fl))
-    index = {"bias": 0}
-    for f, c in sorted(counts.items()):
-        if c >= min_count and f not in index:
-            index[f] = len(index)
-    return index
-
-
-def _symbol_index(cand_lists: Iterable[list[list[str]]], known: Iterable[str] = ()) -> dict[str, int]:
-    """Every symbol feature of the candidates (and ``known``), sorted: ``_index`` with ``bias`` left out,
-    found by set union (a feature needs one occurrence, so nothing is counted)."""
-    feats = set(known)
-    for cs in cand_lists:
-        for c in cs:
-            feats.update(c)
-    feats.discard("bias")
-    return {f: i for i, f in enumerate(sorted(feats))}
-
-
-def _ling_matrix(ling_lists: Sequence[Sequence[str]], ling_index: dict[str, int]) -> sp.csr_matrix:
-    """Phrases x linguistic features, 0/1."""
-    L_rows, L_cols = [], []
-    for pi, lf in enumerate(ling_lists):
-        for f in lf:
-            j = ling_index.get(f)
-            if j is not None:
-                L_rows.append(pi)
-                L_cols.append(j)
-    L = sp.csr_matrix((np.ones(len(L_rows)), (L_rows, L_cols)), shape=(len(ling_lists), len(ling_index)))
-    L.data[:] = 1.0
-    return L
-
-
-def to_dataset(ling_lists, cand_lists, label_lists, ling_index, sym_index, negative_rate: float = NEGATIVE_RATE,
-               seed: int = 0, rng: random.Random | None = None) -> Dataset:
-    """The examples in bulk form. Negatives are subsampled with ``rng`` (default: seeded with ``seed``)."""
-    rng = rng if rng is not None else random.Random(seed)
-    Q_indptr, Q_indices = [0], []
-    phrase_of, y, weight = [], [], []
-    for pi, (cands, labels) in enumerate(zip(cand_lists, label_lists)):
-        for feats, lab in zip(cands, labels):
-            w = 1.0
-            if not lab and negative_rate < 1.0:
-                if rng.random() > negative_rate:
-                    continue
-                w = 1.0 / negative_rate
-            ids = sorted({sym_index[f] for f in feats if f in sym_index})
-            Q_indices.extend(ids)
-            Q_indptr.append(len(Q_indices))
-            phrase_of.append(pi)
-            y.append(float(lab))
-            weight.append(w)
-    Q = sp.csr_matrix((np.ones(len(Q_indices)), np.asarray(Q_indices, dtype=np.int64), np.asarray(Q_indptr)),
-                      shape=(len(y), len(sym_index)))
-    return Dataset(_ling_matrix(ling_lists, ling_index), Q, np.asarray(phrase_of, dtype=np.int64), np.asarray(y),
-                   np.asarray(weight))
-
-
-def extend_dataset(ds: Dataset, ds_sym: dict[str, int], ling_lists, cand_lists, label_lists, ling_index, sym_index,
-                   negative_rate: float, rng: random.Random) -> Dataset:
-    """``to_dataset`` of ``ds``'s examples followed by more (``ling_lists`` covers both, the candidates
-    and labels only the new phrases; ``rng`` continues where ``ds``'s subsampling stopped), without
-    indexing ``ds``'s candidates again: ``sym_index`` holds all of ``ds_sym`` in the same (sorted) order,
-    so their rows keep their features, renumbered."""
-    n_old = ds.L.shape[0]
-    new = to_dataset([()] * len(cand_lists), cand_lists, label_lists, {}, sym_index, negative_rate, rng=rng)
-    renumber = np.array([sym_index[f] for f in _names(ds_sym)], dtype=np.int64)
-    old_q = sp.csr_matrix((ds.Q.data, renumber[ds.Q.indices], ds.Q.indptr), shape=(ds.Q.shape[0], len(sym_index)))
-    return Dataset(_ling_matrix(ling_lists, ling_index), sp.vstack([old_q, new.Q], format="csr"),
-                   np.concatenate([ds.phrase, new.phrase + n_old]), np.concatenate([ds.y, new.y]),
-                   np.concatenate([ds.weight, new.weight]))
-
-
 def repeat_weights(n_phrases: int, repeats: Sequence[int]) -> np.ndarray:
     """Per phrase row: 1 plus how often ``repeats`` lists it (its examples count that many times)."""
     return 1.0 + np.bincount(np.asarray(repeats, dtype=np.int64), minlength=n_phrases)[:n_phrases]
+
+
+def _train_rules(ex: Examples, ling: dict[str, int], l2: float, max_iter: int) -> tuple[dict[str, int], np.ndarray, dict]:
+    """The first-pass model: which rule symbols (admissible kinds, colours, relations, actions) a phrase uses."""
+    rule_sym = symbol_index(ex.vocab, ex.rule_cands)
+    RW, stats = train_weights(to_dataset(ex, ling, rule_sym, rules=True), l2=l2, max_iter=max_iter)
+    return rule_sym, RW, stats
 
 
 @contextmanager
@@ -479,33 +446,32 @@ def train(entries: Sequence, l2: float = L2, max_iter: int = MAX_ITER, negative_
     lex = load_lexicon() if lexicon is True else (lexicon or None)
     parser = parser or Parser()
     entries = list(entries)
-    parses = [parser.parse(e.text, [x.span for x in e.sentences]) for e in entries]
+    parses = parse_entries(parser, entries)
     vocab = vocabulary(s for p in parses for s in p.sentences)
     speller = Speller(vocab, lex, parser)
     # Misspelt words and shorthand train as the words they stand for, parsed as such.
-    data = aligned_sentences(entries, parser, speller.fix, parses)
+    data = aligned_sentences(entries, parser, speller.fix, parses, workers=None)
     t_parse = time.perf_counter()
     anchors = learn_anchors(data)
     avoid = set(avoid_words) if avoid_words is not None else _holdout_words()
     built = build_examples(data, anchors, lex, unseen_rate=unseen_rate, avoid=avoid)
     drop = tuple(families)
-    if families:
-        built.ling = [[f for f in fl if not f.startswith(drop)] for fl in built.ling]
-        built.cands = [[[f for f in c if not f.startswith(drop)] for c in cs] for cs in built.cands]
+    ex = built.without(drop) if drop else built
     t_feats = time.perf_counter()
-    ling_index = _index(built.ling, MIN_LING_COUNT)
-    sym_index = _symbol_index(built.cands)
-    rng = random.Random(0)   # subsamples negatives; round 2 continues it over its new examples
-    ds = to_dataset(built.ling, built.cands, built.labels, ling_index, sym_index, negative_rate, rng=rng)
-    W, stats = train_weights(ds, l2=l2, max_iter=max_iter, names=(_names(ling_index), _names(sym_index)))
-    t_round1 = time.perf_counter()
-    rule_sym = {f: i for i, f in enumerate(sorted({f for cs in built.rule_cands for c in cs for f in c}))}
-    rds = to_dataset(built.ling, built.rule_cands, built.rule_labels, ling_index, rule_sym)
-    RW, rstats = train_weights(rds, l2=l2, max_iter=max_iter)
-    CW = train_counts(ds.L, np.asarray(built.counts), l2=l2)
+    ling_index = linguistic_index(ex, MIN_LING_COUNT)
+    sym_index = symbol_index(ex.vocab, ex.cands)
+    # HDCG's first-pass (rule) model trains alongside: each fills the time the other spends in serial steps
+    with ThreadPoolExecutor(1, thread_name_prefix="rules") as side:
+        rules = side.submit(_train_rules, ex, ling_index, l2, max_iter)
+        ds = to_dataset(ex, ling_index, sym_index, negative_rate, random.Random(0))
+        W, stats = train_weights(ds, l2=l2, max_iter=max_iter, names=(_names(ling_index), _names(sym_index)))
+        t_round1 = time.perf_counter()
+        CW = train_counts(ds.L, np.asarray(ex.counts), l2=l2)
+        rule_sym, RW, rstats = rules.result()
     t_rules = time.perf_counter()
     t_predict = t_rules
     stats2 = None
+    repeated = 0
     if rounds >= 2:
         # Round 2: parents learn from the children groundings the model really predicts, so they can
         # correct the usual mistakes (a noun phrase that could not see a relation spaCy put elsewhere).
@@ -516,19 +482,17 @@ def train(entries: Sequence, l2: float = L2, max_iter: int = MAX_ITER, negative_
         t_predict = time.perf_counter()
         b2 = build_examples(data, anchors, lex, rules=False, predicted=predicted, unseen_rate=unseen_rate,
                             avoid=avoid, seed=1, first_round=built)
-        if families:
-            b2.ling = [[f for f in fl if not f.startswith(drop)] for fl in b2.ling]
-            b2.cands = [[[f for f in c if not f.startswith(drop)] for c in cs] for cs in b2.cands]
-        ling_all = built.ling + b2.ling
-        # a repeated phrase counts twice, as its examples do
-        ling2 = _index(ling_all + [built.ling[r] for r in b2.repeats], MIN_LING_COUNT)
-        sym2 = _symbol_index(b2.cands, sym_index)
+        both = merge([built, b2], vocab=built.vocab)
+        both = both.without(drop) if drop else both
+        repeated = len(b2.repeats)
+        ling2 = linguistic_index(both, MIN_LING_COUNT)   # a repeated phrase counts twice, as its examples do
+        sym2 = symbol_index(both.vocab, both.cands)
         init = np.zeros((len(ling2), len(sym2)))
         li = np.array([ling2[f] for f in ling_index]), np.array([ling_index[f] for f in ling_index])
         sj = [(sym2[f], j) for f, j in sym_index.items() if f in sym2]
         init[np.ix_(li[0], [a for a, _ in sj])] = W[np.ix_(li[1], [b for _, b in sj])]
-        ds = extend_dataset(ds, sym_index, ling_all, b2.cands, b2.labels, ling2, sym2, negative_rate, rng)
-        ds.weight *= repeat_weights(len(ling_all), b2.repeats)[ds.phrase]
+        ds = to_dataset(both, ling2, sym2, negative_rate, random.Random(0))
+        ds.weight *= repeat_weights(len(both), both.repeats)[ds.phrase]
         W, stats2 = train_weights(ds, l2=l2, max_iter=max_iter, init=init, names=(_names(ling2), _names(sym2)))
         RW2 = np.zeros((len(ling2), RW.shape[1]))
         RW2[li[0]] = RW[li[1]]
@@ -539,14 +503,14 @@ def train(entries: Sequence, l2: float = L2, max_iter: int = MAX_ITER, negative_
     t1 = time.perf_counter()
     meta = {"entries": [e.id for e in entries], "sentences": len(data), "phrases": built.phrases,
             "examples": int(round(float(ds.weight.sum()))) if negative_rate == 1.0 else int(ds.y.size),
-            "example_rows": int(ds.y.size), "repeated_phrases": len(b2.repeats) if rounds >= 2 else 0, "positives": built.positives, "unreachable": built.unreachable,
+            "example_rows": int(ds.y.size), "repeated_phrases": repeated, "positives": built.positives, "unreachable": built.unreachable,
             "unaligned_spans": built.unaligned_spans, "l2": l2, "negative_rate": negative_rate,
             "dropped_families": list(families), "unseen_rate": unseen_rate, "optimizer": stats, "optimizer_round2": stats2, "rounds": rounds,
             "rule_optimizer": rstats,
             "timings_ms": {"parse": round((t_parse - t0) * 1000, 1), "features": round((t_feats - t_parse) * 1000, 1),
                            "optimize": round((t1 - t_feats) * 1000, 1), "total": round((t1 - t0) * 1000, 1),
                            "round1_ms": round((t_round1 - t_feats) * 1000, 1),
-                           "rules_and_counts_ms": round((t_rules - t_round1) * 1000, 1),
+                           "rules_and_counts_ms": round((t_rules - t_round1) * 1000, 1),  # beyond round 1
                            "round2_predict_ms": round((t_predict - t_rules) * 1000, 1),
                            "round2_ms": round((t1 - t_predict) * 1000, 1)},
             "lexicon": lex is not None,

@@ -560,35 +560,77 @@ def test_round_two_predictions_are_the_same_in_forked_workers(monkeypatch):
     assert any(p for p in serial)
 
 
-def test_round_two_dataset_extends_round_one_as_if_indexed_anew():
-    """Round 2 reuses round 1's indexed candidates (renumbered into the larger symbol index) and continues
-    its negative subsampling: the dataset is the one indexing all examples at once gives."""
+def _dataset_arrays(ds):
+    return [ds.L.toarray(), ds.Q.indices, ds.Q.indptr, ds.phrase, ds.y, ds.weight]
+
+
+def test_to_dataset_indexes_rows_and_subsamples_negatives_in_candidate_order():
+    """Each candidate row holds its features' columns, sorted; features outside the index drop out; with
+    a negative rate, negatives are drawn in candidate order and the kept ones weigh 1/rate. A repeated
+    phrase row counts once more towards its features' row counts."""
     import random
-    from lang2ltl import train as train_mod
+    from lang2ltl.examples import Examples, linguistic_index, symbol_index, to_dataset
     rnd = random.Random(4)
     names = [f"f{i}" for i in range(12)] + ["bias"]
+    ex = Examples()
+    ref = []
+    for _ in range(9):
+        ling = rnd.sample(names, 4)
+        cands = [rnd.sample(names, 3) for _ in range(rnd.randint(1, 4))]
+        labels = [rnd.randint(0, 1) for _ in cands]
+        ex.add_phrase(ling, cands, labels, sum(labels), 0)
+        ref.append((ling, cands, labels))
+    ex.repeats = [0, 0, 3]
+    ling = linguistic_index(ex, 3)
+    counts = {n: sum(n in l for l, _, _ in ref) + 2 * (n in ref[0][0]) + (n in ref[3][0]) for n in names}
+    assert ling == {"bias": 0, **{n: i + 1 for i, n in enumerate(sorted(n for n in names if n != "bias"
+                                                                         and counts[n] >= 3))}}
+    assert len(ling) > 1 and ling != linguistic_index(Examples(**{**ex.__dict__, "repeats": []}), 3)
+    sym = symbol_index(ex.vocab, ex.cands)
+    assert sym == {n: i for i, n in enumerate(sorted({f for _, cs, _ in ref for c in cs for f in c} - {"bias"}))}
+    got = to_dataset(ex, ling, sym, 0.5, random.Random(0))
+    draw = random.Random(0)
+    rows, phrase, y, weight = [], [], [], []
+    for pi, (_, cands, labels) in enumerate(ref):
+        for feats, lab in zip(cands, labels):
+            if not lab and draw.random() > 0.5:
+                continue
+            rows.append(sorted(sym[f] for f in feats if f in sym))
+            phrase.append(pi)
+            y.append(lab)
+            weight.append(1.0 if lab else 2.0)
+    assert 0 < len(rows) < sum(len(c) for _, c, _ in ref)
+    assert [list(got.Q.indices[got.Q.indptr[i]:got.Q.indptr[i + 1]]) for i in range(len(rows))] == rows
+    assert list(got.phrase) == phrase and list(got.y) == y and list(got.weight) == weight
+    assert [sorted(np.flatnonzero(r)) for r in got.L.toarray()] == [sorted(ling[f] for f in set(l) if f in ling)
+                                                                    for l, _, _ in ref]
 
-    def phrases(n):
-        ling = [rnd.sample(names, 4) for _ in range(n)]
-        cands = [[sorted(rnd.sample(names[:8] if n > 5 else names, 3)) for _ in range(rnd.randint(1, 4))]
-                 for _ in range(n)]
-        return ling, cands, [[rnd.randint(0, 1) for _ in cs] for cs in cands]
-    l1, c1, y1 = phrases(6)
-    l2, c2, y2 = phrases(5)
-    sym1 = train_mod._symbol_index(c1)
-    sym2 = train_mod._symbol_index(c2, sym1)
-    old = train_mod._index(f for cs in c1 + c2 for f in cs)
-    old.pop("bias", None)
-    assert sym2 == {f: i for i, f in enumerate(sorted(old))} and len(sym2) > len(sym1)
-    ling = train_mod._index(l1 + l2, 2)
-    rng = random.Random(0)
-    ds1 = train_mod.to_dataset(l1, c1, y1, ling, sym1, 0.5, rng=rng)
-    got = train_mod.extend_dataset(ds1, sym1, l1 + l2, c2, y2, ling, sym2, 0.5, rng)
-    want = train_mod.to_dataset(l1 + l2, c1 + c2, y1 + y2, ling, sym2, 0.5)
-    assert np.array_equal(got.L.toarray(), want.L.toarray()) and np.array_equal(got.Q.toarray(), want.Q.toarray())
-    assert np.array_equal(got.Q.indices, want.Q.indices) and np.array_equal(got.Q.indptr, want.Q.indptr)
-    for name in ("phrase", "y", "weight"):
-        assert np.array_equal(getattr(got, name), getattr(want, name))
+
+def test_examples_built_in_forked_workers_are_the_ones_built_in_one_process(monkeypatch):
+    """Sentences are shared out to forked workers and their examples merged: the same rows, labels,
+    rule candidates and datasets as building them all in this process (simulated-unseen copies included)."""
+    from corpora.format import load_corpus
+    from lang2ltl import train as train_mod
+    from lang2ltl.examples import linguistic_index, symbol_index, to_dataset
+    from lang2ltl.lexicon import load_lexicon
+    data = train_mod.aligned_sentences(load_corpus(None)[:14])
+    lex = load_lexicon()
+    anchors = train_mod.learn_anchors(data)
+    monkeypatch.setattr(train_mod, "PARALLEL_MIN", 1)
+    one = train_mod.build_examples(data, anchors, lex, unseen_rate=0.5, workers=1)
+    two = train_mod.build_examples(data, anchors, lex, unseen_rate=0.5, workers=2)
+    assert len(one) == len(two) > len(one.row_of)          # some simulated-unseen copies
+    for name in ("labels", "counts", "missed", "rule_labels", "cand_ptr", "rule_ptr", "row_of"):
+        assert getattr(one, name) == getattr(two, name), name
+    for rows in ("ling", "cands", "rule_cands"):
+        a, b = getattr(one, rows), getattr(two, rows)
+        assert [a.names(one.vocab, i) for i in range(len(a))] == [b.names(two.vocab, i) for i in range(len(b))]
+    built = []
+    for ex in (one, two):
+        ling, sym = linguistic_index(ex, 2), symbol_index(ex.vocab, ex.cands)
+        built.append((ling, sym, _dataset_arrays(to_dataset(ex, ling, sym))))
+    assert built[0][:2] == built[1][:2]
+    assert all(np.array_equal(x, y) for x, y in zip(built[0][2], built[1][2]))
 
 
 def test_round_two_counts_phrases_it_would_repeat_instead_of_building_them_again():
@@ -598,42 +640,40 @@ def test_round_two_counts_phrases_it_would_repeat_instead_of_building_them_again
     import collections
     from corpora.format import load_corpus
     from lang2ltl import train as train_mod
+    from lang2ltl.examples import linguistic_index, merge, symbol_index, to_dataset
     from lang2ltl.lexicon import load_lexicon
     from lang2ltl.model import objective
-    entries = load_corpus(None)[:12]
-    data = train_mod.aligned_sentences(entries)
+    data = train_mod.aligned_sentences(load_corpus(None)[:12])
     lex = load_lexicon()
     anchors = train_mod.learn_anchors(data)
     b1 = train_mod.build_examples(data, anchors, lex, unseen_rate=0.25)
-    g = Grounder(load_model(), mode="mdcg")
-    predicted = train_mod.predict_phrases(g, data, workers=1)
-    full = train_mod.build_examples(data, anchors, lex, rules=False, predicted=predicted, unseen_rate=0.25, seed=1)
-    rep = train_mod.build_examples(data, anchors, lex, rules=False, predicted=predicted, unseen_rate=0.25, seed=1,
-                                   first_round=b1)
-    assert rep.repeats and len(rep.ling) + len(rep.repeats) == len(full.ling) and not full.repeats
+    predicted = train_mod.predict_phrases(Grounder(load_model(), mode="mdcg"), data, workers=1)
+
+    def round2(pred, first=None):
+        return train_mod.build_examples(data, anchors, lex, rules=False, predicted=pred, unseen_rate=0.25, seed=1,
+                                        first_round=first)
+    full, rep = round2(predicted), round2(predicted, b1)
+    assert rep.repeats and len(rep) + len(rep.repeats) == len(full) and not full.repeats
     assert (rep.phrases, rep.positives, rep.unreachable) == (full.phrases, full.positives, full.unreachable)
 
-    def key(ling, cands, labels):
-        return tuple(ling), tuple(map(tuple, cands)), tuple(labels)
-    want = collections.Counter(key(*x) for x in zip(full.ling, full.cands, full.labels))
-    got = collections.Counter(key(*x) for x in zip(rep.ling, rep.cands, rep.labels))
-    got.update(key(b1.ling[r], b1.cands[r], b1.labels[r]) for r in rep.repeats)
-    assert got == want
+    def key(ex, i):
+        return (tuple(ex.ling.names(ex.vocab, i)), tuple(ex.labels[ex.cand_ptr[i]:ex.cand_ptr[i + 1]]),
+                tuple(tuple(ex.cands.names(ex.vocab, j)) for j in range(ex.cand_ptr[i], ex.cand_ptr[i + 1])))
+    got = collections.Counter(key(rep, i) for i in range(len(rep)))
+    got.update(key(b1, r) for r in rep.repeats)
+    assert got == collections.Counter(key(full, i) for i in range(len(full)))
     # the same objective, from the weights
-    ling = train_mod._index(b1.ling + full.ling, 2)
-    sym = train_mod._symbol_index(b1.cands + full.cands)
-    ds_full = train_mod.to_dataset(b1.ling + full.ling, b1.cands + full.cands, b1.labels + full.labels, ling, sym)
-    ds_rep = train_mod.to_dataset(b1.ling + rep.ling, b1.cands + rep.cands, b1.labels + rep.labels, ling, sym)
-    ds_rep.weight *= train_mod.repeat_weights(len(b1.ling) + len(rep.ling), rep.repeats)[ds_rep.phrase]
-    assert train_mod._index(b1.ling + rep.ling + [b1.ling[r] for r in rep.repeats], 2) == ling
+    with_full, with_rep = merge([b1, full]), merge([b1, rep])
+    ling = linguistic_index(with_full, 2)
+    assert linguistic_index(with_rep, 2) == ling
+    sym = symbol_index(with_full.vocab, with_full.cands)
+    ds_full, ds_rep = to_dataset(with_full, ling, sym), to_dataset(with_rep, ling, sym)
+    ds_rep.weight *= train_mod.repeat_weights(len(with_rep), with_rep.repeats)[ds_rep.phrase]
     theta = np.random.default_rng(0).normal(size=ds_full.shape[0] * ds_full.shape[1]) * 0.1
     (v1, g1), (v2, g2) = objective(theta, ds_full, 1.0), objective(theta, ds_rep, 1.0)
     assert v1 == pytest.approx(v2, rel=1e-12) and np.allclose(g1, g2, rtol=1e-10, atol=1e-10)
     # empty predictions repeat only phrases that read no other phrase's grounding
-    none = [{pid: frozenset() for pid in p} for p in predicted]
-    wrong = train_mod.build_examples(data, anchors, lex, rules=False, predicted=none, unseen_rate=0.25, seed=1,
-                                     first_round=b1)
-    assert len(wrong.repeats) < len(rep.repeats)
+    assert len(round2([{pid: frozenset() for pid in p} for p in predicted], b1).repeats) < len(rep.repeats)
 
 
 def test_training_pauses_the_garbage_collector_and_restores_it():
