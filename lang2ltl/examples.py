@@ -65,6 +65,14 @@ class FeatureRows:
         self._ids.extend({ids.setdefault(n, len(ids)) for n in names})
         self._ptr.append(len(self._ids))
 
+    def add_block(self, ids: array, lens: Sequence[int]) -> None:
+        """Rows already as ids: ``lens`` rows, taken from ``ids`` in order."""
+        end = self._ptr[-1]
+        self._ids.extend(ids)
+        for n in lens:
+            end += n
+            self._ptr.append(end)
+
     def __len__(self) -> int:
         return len(self._ptr) - 1
 
@@ -145,10 +153,21 @@ class Examples:
         self.missed.append(missed)
         return row
 
-    def add_rules(self, cands: Sequence[Iterable[str]], labels: Sequence[int]) -> None:
-        """The rule candidates of the last phrase row."""
+    def rule_block(self, cands: Sequence[Iterable[str]]) -> tuple[array, list[int]]:
+        """Rule candidates as ids, for :meth:`add_rules`: phrases of the same words have the same rule
+        candidates (the first pass's dozens per phrase are most of all candidate rows), so callers keep
+        the blocks by words and intern each only once."""
+        ids = self.vocab.ids
+        flat, lens = array("i"), []
         for feats in cands:
-            self.rule_cands.add(self.vocab, feats)
+            row = {ids.setdefault(n, len(ids)) for n in feats}
+            flat.extend(row)
+            lens.append(len(row))
+        return flat, lens
+
+    def add_rules(self, block: tuple[array, list[int]], labels: Sequence[int]) -> None:
+        """The rule candidates of the last phrase row (a :meth:`rule_block` of these examples)."""
+        self.rule_cands.add_block(*block)
         self.rule_ptr.append(len(self.rule_cands))
         self.rule_labels.extend(labels)
 

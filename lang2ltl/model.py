@@ -377,17 +377,95 @@ def active_pairs(data: Dataset, ling_names: Sequence[str] | None = None,
     return rows, cols
 
 
+def minimize_lbfgs(fun, x0: np.ndarray, args: tuple = (), max_iter: int = 60, gtol: float = 1e-5,
+                   ftol: float = 2.220446049250313e-09, memory: int = 10, max_ls: int = 20) -> dict[str, Any]:
+    """Minimize ``fun(x, *args) -> (value, gradient)`` with limited-memory BFGS (Nocedal and Wright,
+    *Numerical Optimization*, 2006, Algorithms 7.4 and 7.5) and the More-Thuente line search (MINPACK's
+    dcsrch, as scipy ships it).
+
+    It takes the steps scipy's L-BFGS-B takes without bounds (same initial step ``1/|g|``, then 1; same
+    line-search tolerances 1e-3, 0.9, 0.1; same memory, update skip and stopping tests), so it stops at
+    the same weights up to rounding. Why not call L-BFGS-B: on training's ~700,000 weights its bound
+    bookkeeping costs about 30 ms a call, a quarter of the optimizer's time; here a step is a few vector
+    operations. Returns ``x``, ``fun``, ``nit``, ``nfev``, ``success`` and ``message``."""
+    from scipy.optimize._dcsrch import DCSRCH
+    x = np.array(x0, dtype=float)
+    f, g = fun(x, *args)
+    nfev = 1
+    S: list[np.ndarray] = []
+    Y: list[np.ndarray] = []
+    rho: list[float] = []
+    message, success, it = "iteration limit reached", False, 0
+    restarted = False
+    while True:
+        if np.max(np.abs(g)) <= gtol:
+            message, success = "projected gradient below gtol", True
+            break
+        if it >= max_iter:
+            break
+        # search direction: the two-loop recursion, H0 = (s'y / y'y) I
+        q = -g
+        alpha = []
+        for s_, y_, r_ in zip(reversed(S), reversed(Y), reversed(rho)):
+            a = r_ * float(np.dot(s_, q))
+            alpha.append(a)
+            q = q - a * y_
+        if S:
+            q *= float(np.dot(S[-1], Y[-1])) / float(np.dot(Y[-1], Y[-1]))
+        for (s_, y_, r_), a in zip(zip(S, Y, rho), reversed(alpha)):
+            q += (a - r_ * float(np.dot(y_, q))) * s_
+        d = q
+        dg = float(np.dot(d, g))
+        if dg >= 0:   # not a descent direction (rounding): start the memory afresh
+            S, Y, rho, d, dg = [], [], [], -g, -float(np.dot(g, g))
+        cache: dict[float, tuple[float, np.ndarray]] = {}
+
+        def at(step: float) -> tuple[float, np.ndarray]:
+            nonlocal nfev
+            out = cache.get(step)
+            if out is None:
+                out = cache[step] = fun(x + step * d, *args)
+                nfev += 1
+            return out
+        step0 = min(1.0 / float(np.linalg.norm(d)), 1e10) if it == 0 else 1.0
+        search = DCSRCH(lambda t: at(t)[0], lambda t: float(np.dot(at(t)[1], d)), 1e-3, 0.9, 0.1, 0.0, 1e10)
+        step, f_new, _, task = search(step0, phi0=f, derphi0=dg, maxiter=max_ls)
+        if step is None or task[:4] != b"CONV" and task[:4] != b"WARN":
+            if restarted or not S:
+                message = "line search failed"
+                break
+            S, Y, rho, restarted = [], [], [], True
+            continue
+        restarted = False
+        f_new, g_new = at(step)
+        s_vec, y_vec = step * d, g_new - g
+        sy, yy = float(np.dot(s_vec, y_vec)), float(np.dot(y_vec, y_vec))
+        if sy > np.finfo(float).eps * yy:
+            S.append(s_vec)
+            Y.append(y_vec)
+            rho.append(1.0 / sy)
+            if len(S) > memory:
+                del S[0], Y[0], rho[0]
+        x = x + s_vec
+        it += 1
+        f_old, f, g = f, f_new, g_new
+        if (f_old - f) / max(abs(f_old), abs(f), 1.0) <= ftol:
+            message, success = "relative reduction below ftol", True
+            break
+    return {"x": x, "fun": float(f), "nit": it, "nfev": nfev, "success": success, "message": message}
+
+
 def train_weights(data: Dataset, l2: float = 1.0, max_iter: int = 300, tol: float = 1e-5,
                   init: np.ndarray | None = None, names: tuple[Sequence[str], Sequence[str]] | None = None,
                   threads: int | None = None) -> tuple[np.ndarray, dict[str, Any]]:
-    """L-BFGS (scipy) on the objective, over the weights that can be nonzero; returns W and statistics.
+    """L-BFGS (:func:`minimize_lbfgs`) on the objective, over the weights that can be nonzero; returns W
+    and statistics.
 
     Weights of (l, q) pairs that never co-occur get a zero gradient and stay at
     zero under L2, so the optimizer only sees the active pairs: the same optimum,
     with a parameter vector about a quarter of the size (:class:`ActiveObjective`). A large dataset's
     objective runs in ``threads`` threads (default :func:`objective_workers`; :class:`ThreadedObjective`).
     """
-    from scipy.optimize import minimize
     nl, nq = data.shape
     rows, cols = active_pairs(data, *(names or (None, None)))
     flat = rows * nq + cols
@@ -397,21 +475,19 @@ def train_weights(data: Dataset, l2: float = 1.0, max_iter: int = 300, tol: floa
     if workers > 1 and data.Q.shape[0] >= THREADED_MIN_ROWS:
         fun = ThreadedObjective(fun, workers)
     try:
-        res = minimize(fun, x0, args=(l2,), jac=True, method="L-BFGS-B",
-                       options={"maxiter": max_iter, "gtol": tol, "maxcor": 10})
+        res = minimize_lbfgs(fun, x0, args=(l2,), max_iter=max_iter, gtol=tol, memory=10)
     finally:
         if isinstance(fun, ThreadedObjective):
             fun.close()
     W = np.zeros(nl * nq)
-    W[flat] = res.x
-    stats = {"iterations": int(res.nit), "evaluations": int(res.nfev), "objective": float(res.fun),
-             "parameters": int(len(flat)), "converged": bool(res.success), "message": str(res.message)}
+    W[flat] = res["x"]
+    stats = {"iterations": res["nit"], "evaluations": res["nfev"], "objective": res["fun"],
+             "parameters": int(len(flat)), "converged": res["success"], "message": res["message"]}
     return W.reshape(nl, nq), stats
 
 
 def train_counts(L: sp.csr_matrix, counts: np.ndarray, l2: float = 1.0, max_iter: int = 200) -> np.ndarray:
     """Multinomial logistic regression of the count bucket on the phrase's linguistic features."""
-    from scipy.optimize import minimize
     n, nl = L.shape
     Y = np.zeros((n, COUNT_BUCKETS))
     Y[np.arange(n), np.minimum(counts, COUNT_BUCKETS - 1)] = 1.0
@@ -426,8 +502,7 @@ def train_counts(L: sp.csr_matrix, counts: np.ndarray, l2: float = 1.0, max_iter
         G = np.asarray(LT @ (np.exp(logp) - Y))
         return value, G.ravel() + l2 * theta
 
-    res = minimize(f, np.zeros(nl * COUNT_BUCKETS), jac=True, method="L-BFGS-B", options={"maxiter": max_iter})
-    return res.x.reshape(nl, COUNT_BUCKETS)
+    return minimize_lbfgs(f, np.zeros(nl * COUNT_BUCKETS), max_iter=max_iter)["x"].reshape(nl, COUNT_BUCKETS)
 
 
 def sigmoid(z: np.ndarray) -> np.ndarray:

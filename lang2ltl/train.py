@@ -262,6 +262,13 @@ def _build_range(data: Sequence[AlignedSentence], lo: int, hi: int, st: BuildSet
     b = Examples()
     cache: dict = {}
     base_cache = BaseFeatureCache()   # as the grounder keeps it: phrases of the same words share base features
+    rule_blocks: dict[str, tuple] = {}
+
+    def rules_of(plex: PhraseLexicon) -> tuple:
+        block = rule_blocks.get(plex.key)
+        if block is None:
+            block = rule_blocks[plex.key] = b.rule_block(_rule_candidates(plex))
+        return block
     wf_cache: dict[int, WorldFeatures] = {}
     first = st.first_round
     for k in range(lo, hi):
@@ -300,7 +307,7 @@ def _build_range(data: Sequence[AlignedSentence], lo: int, hi: int, st: BuildSet
                                                  [1 if c.symbol in gold else 0 for c in cands],
                                                  len(gold & have), len(gold - have))
                 if st.rules:
-                    b.add_rules(_rule_candidates(plex), _rule_labels(gold, a.world))
+                    b.add_rules(rules_of(plex), _rule_labels(gold, a.world))
             if st.unseen_rate and st.lexicon is not None and rng.random() < st.unseen_rate:
                 variant = _unseen_variant(view, a.sentence, st.lexicon, rng, st.avoid)
                 if variant is not None:
@@ -312,7 +319,7 @@ def _build_range(data: Sequence[AlignedSentence], lo: int, hi: int, st: BuildSet
                     b.add_phrase(vling, [c.feats for c in vc], [1 if c.symbol in gold else 0 for c in vc],
                                  len(gold & vhave), len(gold - vhave))
                     if st.rules:
-                        b.add_rules(_rule_candidates(vplex), _rule_labels(gold, a.world))
+                        b.add_rules(rules_of(vplex), _rule_labels(gold, a.world))
     return b
 
 
@@ -477,7 +484,7 @@ def train(entries: Sequence, l2: float = L2, max_iter: int = MAX_ITER, negative_
         # correct the usual mistakes (a noun phrase that could not see a relation spaCy put elsewhere).
         first = Model(ling_index, sym_index, W, anchors, RW, rule_sym, CW, {})
         from .infer import Grounder
-        g = Grounder(first, beam=beam, mode="mdcg", lexicon=lex)
+        g = Grounder(first, beam=beam, mode="hmdcg", lexicon=lex)
         predicted = predict_phrases(g, data)
         t_predict = time.perf_counter()
         b2 = build_examples(data, anchors, lex, rules=False, predicted=predicted, unseen_rate=unseen_rate,

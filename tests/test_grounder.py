@@ -167,6 +167,28 @@ def test_threaded_objective_equals_the_active_objective(workers, monkeypatch):
     assert len(calls) == 1 and np.allclose(one, two, atol=1e-7) and np.abs(one).max() > 0.1
 
 
+@pytest.mark.parametrize("max_iter", [3, 12, 500])
+def test_own_lbfgs_takes_the_steps_of_scipys_lbfgsb(max_iter):
+    """Training's L-BFGS follows scipy's L-BFGS-B without bounds: the same iterates (up to rounding) after
+    a few iterations, after more, and at convergence, with the same number of function evaluations."""
+    from scipy.optimize import minimize
+    from lang2ltl.model import minimize_lbfgs
+    rng = np.random.default_rng(11)
+    L = sp.csr_matrix((rng.random((60, 12)) < 0.3).astype(float))
+    n_c, n_q = 900, 10
+    Q = sp.csr_matrix((rng.random((n_c, n_q)) < 0.3).astype(float))
+    data = Dataset(L, Q, rng.integers(0, 60, n_c), (rng.random(n_c) < 0.3).astype(float), rng.random(n_c) + 0.5)
+    rows, cols = active_pairs(data)
+    fun = ActiveObjective(data, rows * n_q + cols)
+    x0 = rng.normal(0, 0.1, len(rows))
+    ref = minimize(fun, x0, args=(0.3,), jac=True, method="L-BFGS-B", options={"maxiter": max_iter, "gtol": 1e-5,
+                                                                               "maxcor": 10})
+    own = minimize_lbfgs(fun, x0, args=(0.3,), max_iter=max_iter, gtol=1e-5, memory=10)
+    assert own["nit"] == ref.nit and own["nfev"] == ref.nfev and own["success"] == ref.success
+    assert own["fun"] == pytest.approx(ref.fun, rel=1e-10) and np.allclose(own["x"], ref.x, atol=1e-7)
+    assert max_iter < 500 or own["success"]
+
+
 def test_gradient_matches_finite_differences():
     rng = np.random.default_rng(0)
     data = _tiny_dataset(rng)
