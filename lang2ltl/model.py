@@ -388,6 +388,7 @@ def minimize_lbfgs(fun, x0: np.ndarray, args: tuple = (), max_iter: int = 60, gt
     the same weights up to rounding. Why not call L-BFGS-B: on training's ~700,000 weights its bound
     bookkeeping costs about 30 ms a call, a quarter of the optimizer's time; here a step is a few vector
     operations. Returns ``x``, ``fun``, ``nit``, ``nfev``, ``success`` and ``message``."""
+    from scipy.linalg.blas import daxpy as axpy
     from scipy.optimize._dcsrch import DCSRCH
     x = np.array(x0, dtype=float)
     f, g = fun(x, *args)
@@ -409,11 +410,11 @@ def minimize_lbfgs(fun, x0: np.ndarray, args: tuple = (), max_iter: int = 60, gt
         for s_, y_, r_ in zip(reversed(S), reversed(Y), reversed(rho)):
             a = r_ * float(np.dot(s_, q))
             alpha.append(a)
-            q = q - a * y_
+            q = axpy(y_, q, a=-a)      # in place: q -= a y
         if S:
             q *= float(np.dot(S[-1], Y[-1])) / float(np.dot(Y[-1], Y[-1]))
         for (s_, y_, r_), a in zip(zip(S, Y, rho), reversed(alpha)):
-            q += (a - r_ * float(np.dot(y_, q))) * s_
+            q = axpy(s_, q, a=a - r_ * float(np.dot(y_, q)))
         d = q
         dg = float(np.dot(d, g))
         if dg >= 0:   # not a descent direction (rounding): start the memory afresh

@@ -439,7 +439,19 @@ def _collector_paused() -> Iterator[None]:
             gc.enable()
 
 
+@contextmanager
+def _blas_in_one_thread() -> Iterator[None]:
+    """OpenBLAS (numpy's and scipy's) limited to one thread while training. Training runs its own threads
+    and forked workers on every core; OpenBLAS's threads, which spin for a while after each dot product,
+    took cores from them (with them, the round-2 optimization ran in twice the time)."""
+    import scipy.linalg.blas  # noqa: F401 - loaded now, so that its OpenBLAS is limited too
+    from threadpoolctl import threadpool_limits
+    with threadpool_limits(limits=1, user_api="blas"):
+        yield
+
+
 @_collector_paused()
+@_blas_in_one_thread()
 def train(entries: Sequence, l2: float = L2, max_iter: int = MAX_ITER, negative_rate: float = NEGATIVE_RATE,
           parser: Parser | None = None, lexicon: Lexicon | None | bool = True, families: Sequence[str] = (),
           rounds: int = 2, beam: int = 3, unseen_rate: float = UNSEEN_RATE,
