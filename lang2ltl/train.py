@@ -239,7 +239,7 @@ class BuildSettings:
     anchors: dict[str, frozenset[str]]
     lexicon: Lexicon | None
     rules: bool = True
-    predicted: Sequence[dict[str, frozenset[Symbol]]] | None = None
+    predict: "Callable[[int, AlignedSentence], dict[str, frozenset[Symbol]]] | None" = None
     unseen_rate: float = 0.0
     avoid: frozenset[str] = frozenset()
     seed: int = 0
@@ -277,7 +277,7 @@ def _build_range(data: Sequence[AlignedSentence], lo: int, hi: int, st: BuildSet
         b.unaligned_spans += a.unaligned_spans
         wf = wf_cache.setdefault(id(a.world), WorldFeatures(a.world))
         views = phrase_views(a.sentence, st.lexicon, a.first)
-        children = a.gold if st.predicted is None else st.predicted[k]
+        children = a.gold if st.predict is None else st.predict(k, a)
         local = local_sources(a.sentence, views, children)
         true_local = local_sources(a.sentence, views, a.gold) if first is not None else local
         for p in a.sentence.bottom_up():
@@ -329,16 +329,17 @@ def _build_chunk(state: tuple, lo: int, hi: int) -> Examples:
 
 
 def build_examples(data: Sequence[AlignedSentence], anchors: dict[str, frozenset[str]], lexicon: Lexicon | None,
-                   rules: bool = True, predicted: Sequence[dict[str, frozenset[Symbol]]] | None = None,
+                   rules: bool = True, predict: Callable[[int, AlignedSentence], dict[str, frozenset[Symbol]]] | None = None,
                    unseen_rate: float = 0.0, avoid: Iterable[str] = (), seed: int = 0,
                    first_round: Examples | None = None, workers: int | None = None) -> Examples:
     """Examples for every aligned phrase. Descendants' groundings are the true ones, or, with
-    ``predicted`` (one mapping per sentence), what a first-round model predicted for them. With
+    ``predict`` (sentence index and sentence -> phrase groundings), what a first-round model predicts for
+    them: each worker grounds its own sentences, right before building their examples. With
     ``unseen_rate``, that share of phrases is also added with one word swapped for a lexicon
     neighbour outside ``avoid`` (the lexical holdout's words are never used), drawn per sentence
     from ``seed``.
 
-    With ``predicted`` and ``first_round`` (what this function built from the true groundings), a phrase
+    With ``predict`` and ``first_round`` (what this function built from the true groundings), a phrase
     whose descendants, later siblings and earlier phrases were predicted right would get the very examples
     it got in the first round: it is not built again but listed in ``repeats`` (its first-round row), for
     the caller to count those examples twice. Its simulated-unseen copy is still drawn and built.
@@ -347,7 +348,7 @@ def build_examples(data: Sequence[AlignedSentence], anchors: dict[str, frozenset
     the same (:func:`forked_map`)."""
     if first_round is not None and rules:
         raise ValueError("a later round builds no rule examples: a repeated phrase would have none")
-    settings = BuildSettings(anchors, lexicon, rules, predicted, unseen_rate, frozenset(avoid), seed, first_round)
+    settings = BuildSettings(anchors, lexicon, rules, predict, unseen_rate, frozenset(avoid), seed, first_round)
     parts = forked_map(_build_chunk, len(data), (data, settings), workers)
     return parts[0] if len(parts) == 1 else merge(parts)
 
@@ -384,15 +385,9 @@ def forked_map(fn: Callable[[Any, int, int], Any], n: int, state: Any, workers: 
         _FORKED = None
 
 
-def _predict_chunk(state: tuple, lo: int, hi: int) -> list[dict[str, frozenset[Symbol]]]:
-    g, data = state
-    return [g.ground_sentence(a.sentence, a.world, a.context, a.first).phrases for a in data[lo:hi]]
-
-
-def predict_phrases(g, data: Sequence[AlignedSentence], workers: int | None = None) -> list[dict[str, frozenset[Symbol]]]:
-    """Every training sentence grounded by the first-round model (with its true context). Sentences are
-    independent, so on a multi-core machine forked workers share them; the results are the same."""
-    return [p for part in forked_map(_predict_chunk, len(data), (g, data), workers) for p in part]
+def predicted_phrases(g, a: AlignedSentence) -> dict[str, frozenset[Symbol]]:
+    """What grounder ``g`` grounds the phrases of a training sentence to, given its true context."""
+    return g.ground_sentence(a.sentence, a.world, a.context, a.first).phrases
 
 
 def _parse_chunk(state: tuple, lo: int, hi: int) -> list:
@@ -488,7 +483,6 @@ def train(entries: Sequence, l2: float = L2, max_iter: int = MAX_ITER, negative_
         CW = train_counts(ds.L, np.asarray(ex.counts), l2=l2)
         rule_sym, RW, rstats = rules.result()
     t_rules = time.perf_counter()
-    t_predict = t_rules
     stats2 = None
     repeated = 0
     if rounds >= 2:
@@ -497,10 +491,8 @@ def train(entries: Sequence, l2: float = L2, max_iter: int = MAX_ITER, negative_
         first = Model(ling_index, sym_index, W, anchors, RW, rule_sym, CW, {})
         from .infer import Grounder
         g = Grounder(first, beam=beam, mode="hmdcg", lexicon=lex)
-        predicted = predict_phrases(g, data)
-        t_predict = time.perf_counter()
-        b2 = build_examples(data, anchors, lex, rules=False, predicted=predicted, unseen_rate=unseen_rate,
-                            avoid=avoid, seed=1, first_round=built)
+        b2 = build_examples(data, anchors, lex, rules=False, predict=lambda k, a: predicted_phrases(g, a),
+                            unseen_rate=unseen_rate, avoid=avoid, seed=1, first_round=built)
         both = merge([built, b2], vocab=built.vocab)
         both = both.without(drop) if drop else both
         repeated = len(b2.repeats)
@@ -530,8 +522,7 @@ def train(entries: Sequence, l2: float = L2, max_iter: int = MAX_ITER, negative_
                            "optimize": round((t1 - t_feats) * 1000, 1), "total": round((t1 - t0) * 1000, 1),
                            "round1_ms": round((t_round1 - t_feats) * 1000, 1),
                            "rules_and_counts_ms": round((t_rules - t_round1) * 1000, 1),  # beyond round 1
-                           "round2_predict_ms": round((t_predict - t_rules) * 1000, 1),
-                           "round2_ms": round((t1 - t_predict) * 1000, 1)},
+                           "round2_ms": round((t1 - t_rules) * 1000, 1)},  # its predictions included
             "lexicon": lex is not None,
             "vocabulary": vocab}
     logger.info("trained on %d sentences, %d examples in %.1f s", len(data), ds.y.size, t1 - t0)

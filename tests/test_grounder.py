@@ -567,19 +567,31 @@ def test_a_bin_named_in_an_earlier_description_is_a_context_feature_of_the_same_
     assert not any(f.startswith("c:n") for f in feats["right_bin"])
 
 
-def test_round_two_predictions_are_the_same_in_forked_workers(monkeypatch):
-    """The first-round model grounds every training sentence; shared between two forked workers the
-    predictions are the ones a single process makes, in the same order."""
+def test_round_two_examples_are_the_same_when_forked_workers_predict_them(monkeypatch):
+    """In round 2 each forked worker grounds its own sentences with the first-round model and builds their
+    examples: the examples one process builds from the same predictions."""
     from corpora.format import load_corpus
     from lang2ltl import train as train_mod
-    entries = load_corpus(None)[:12]
-    data = train_mod.aligned_sentences(entries)
-    g = Grounder(load_model(), mode="mdcg")
+    from lang2ltl.lexicon import load_lexicon
+    data = train_mod.aligned_sentences(load_corpus(None)[:14])
+    lex = load_lexicon()
+    anchors = train_mod.learn_anchors(data)
+    g = Grounder(load_model(), mode="hmdcg")
+    predicted = [train_mod.predicted_phrases(g, a) for a in data]
     monkeypatch.setattr(train_mod, "PARALLEL_MIN", 1)
-    serial = train_mod.predict_phrases(g, data, workers=1)
-    forked = train_mod.predict_phrases(g, data, workers=2)
-    assert len(serial) == len(data) and forked == serial
-    assert any(p for p in serial)
+    seen = []
+
+    def given(k, a):
+        seen.append(k)
+        return predicted[k]
+    serial = train_mod.build_examples(data, anchors, lex, rules=False, predict=given, unseen_rate=0.25, workers=1)
+    forked = train_mod.build_examples(data, anchors, lex, rules=False, unseen_rate=0.25, workers=2,
+                                      predict=lambda k, a: train_mod.predicted_phrases(g, a))
+    assert sorted(seen) == list(range(len(data))) and any(p for p in predicted)
+    for name in ("labels", "counts", "cand_ptr", "row_of"):
+        assert getattr(serial, name) == getattr(forked, name), name
+    assert [serial.cands.names(serial.vocab, i) for i in range(len(serial.cands))] == \
+        [forked.cands.names(forked.vocab, i) for i in range(len(forked.cands))]
 
 
 def _dataset_arrays(ds):
@@ -669,11 +681,12 @@ def test_round_two_counts_phrases_it_would_repeat_instead_of_building_them_again
     lex = load_lexicon()
     anchors = train_mod.learn_anchors(data)
     b1 = train_mod.build_examples(data, anchors, lex, unseen_rate=0.25)
-    predicted = train_mod.predict_phrases(Grounder(load_model(), mode="mdcg"), data, workers=1)
+    g = Grounder(load_model(), mode="hmdcg")
+    predicted = [train_mod.predicted_phrases(g, a) for a in data]
 
     def round2(pred, first=None):
-        return train_mod.build_examples(data, anchors, lex, rules=False, predicted=pred, unseen_rate=0.25, seed=1,
-                                        first_round=first)
+        return train_mod.build_examples(data, anchors, lex, rules=False, predict=lambda k, a: pred[k], unseen_rate=0.25,
+                                        seed=1, first_round=first)
     full, rep = round2(predicted), round2(predicted, b1)
     assert rep.repeats and len(rep) + len(rep.repeats) == len(full) and not full.repeats
     assert (rep.phrases, rep.positives, rep.unreachable) == (full.phrases, full.positives, full.unreachable)
