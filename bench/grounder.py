@@ -257,6 +257,11 @@ class HeldParser:
             self.origins[(sents[-1].text, (a, b))] = (s, move, text)
         return Parse(text, tuple(sents), p.parse_ms, p.model)
 
+    def parse_many(self, texts) -> list[Parse]:
+        """``parse`` of each (text, boundaries) pair, in this process: parsing records the origins that
+        ``reparse`` reads (so the class has no ``forkable``, and training parses with it here)."""
+        return [self.parse(text, spans) for text, spans in texts]
+
     def reparse(self, sent: Sentence, words: dict[int, str]) -> Sentence:
         """Spelling repairs keep the held parse: only the words change (tags and tree stay). A verbless
         fragment's inserted verb is parsed as the original's would be (spaCy on the original words

@@ -207,6 +207,9 @@ class Parser:
     learned :class:`~lang2ltl.segment.Segmenter` unless told otherwise; ``SPACY`` for spaCy's own
     boundaries)."""
 
+    #: Parsing keeps no state in the parser, so forked workers may parse for it (training does).
+    forkable = True
+
     def __init__(self, nlp=None, segmenter=_DEFAULT):
         self.nlp = nlp if nlp is not None else load_pipeline()
         self.model = self.nlp.meta.get("lang2ltl_model", self.nlp.meta.get("name", "spacy"))

@@ -397,7 +397,8 @@ def _parse_chunk(state: tuple, lo: int, hi: int) -> list:
 
 def parse_entries(parser: Parser, entries: Sequence, workers: int | None = None) -> list:
     """Every entry's text parsed with the corpus's sentence boundaries (in forked workers on a multi-core
-    machine; the parses are the same)."""
+    machine, the parses being the same, when the parser says it keeps no state of its own: ``forkable``)."""
+    workers = workers if getattr(parser, "forkable", False) else 1
     return [p for part in forked_map(_parse_chunk, len(entries), (parser, entries), workers) for p in part]
 
 

@@ -711,6 +711,29 @@ def test_round_two_counts_phrases_it_would_repeat_instead_of_building_them_again
     assert len(round2([{pid: frozenset() for pid in p} for p in predicted], b1).repeats) < len(rep.repeats)
 
 
+def test_training_parses_in_forked_workers_only_with_a_parser_that_keeps_no_state(monkeypatch, parser):
+    """spaCy's parses are the same from forked workers; a parser with state of its own (the nonce bench's
+    held parses) parses in this process, where its state stays."""
+    from corpora.format import load_corpus
+    from lang2ltl import train as train_mod
+    monkeypatch.setattr(train_mod, "PARALLEL_MIN", 1)
+    entries = load_corpus(None)[:6]
+    strip = lambda ps: [[(s.text, s.span, s.tokens, s.phrases) for s in p.sentences] for p in ps]  # noqa: E731
+    assert strip(train_mod.parse_entries(parser, entries, workers=2)) == \
+        strip(train_mod.parse_entries(parser, entries, workers=1)) == strip([parser.parse(e.text, [x.span for x in
+                                                                                            e.sentences]) for e in entries])
+
+    class Held:
+        seen: list = []
+
+        def parse_many(self, texts):
+            self.seen.extend(t for t, _ in texts)
+            return [parser.parse(t, s) for t, s in texts]
+    held = Held()
+    train_mod.parse_entries(held, entries, workers=2)
+    assert held.seen == [e.text for e in entries]
+
+
 def test_training_pauses_the_garbage_collector_and_restores_it():
     import gc
     from lang2ltl.train import _collector_paused
