@@ -17,6 +17,7 @@ test: setup
 bench: setup
 	$(VENV)/bin/python bench/run_all.py
 
-# Rebuild the shipped grounding model from the corpus's train and dev splits (deterministic).
+# Rebuild the shipped grounding model from the corpus's train and dev splits (deterministic; the hash seed
+# fixes the order in which candidates, and so floating-point sums, come).
 model: setup
-	$(VENV)/bin/lang2ltl train --default
+	PYTHONHASHSEED=0 $(VENV)/bin/lang2ltl train --default

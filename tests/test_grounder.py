@@ -136,16 +136,22 @@ def test_active_objective_is_bit_identical_to_the_objective():
         assert got_value == value and np.array_equal(got_grad, grad[flat])
 
 
+def _random_dataset(rng, n_phrases: int, n_ling: int, n_cands: int, n_sym: int, density: float) -> Dataset:
+    """Random 0/1 features, phrases, labels (30% true) and weights: an objective's test input."""
+    L = sp.csr_matrix((rng.random((n_phrases, n_ling)) < density).astype(float))
+    Q = sp.csr_matrix((rng.random((n_cands, n_sym)) < density).astype(float))
+    return Dataset(L, Q, rng.integers(0, n_phrases, n_cands), (rng.random(n_cands) < 0.3).astype(float),
+                   rng.random(n_cands) + 0.5)
+
+
 @pytest.mark.parametrize("workers", [2, 3])
 def test_threaded_objective_equals_the_active_objective(workers, monkeypatch):
     """Split over threads in blocks of candidates and cells, the objective sums the same terms in another
     order; train_weights with threads reaches the weights of one thread."""
     from lang2ltl.model import ThreadedObjective, train_weights
     rng = np.random.default_rng(7)
-    L = sp.csr_matrix((rng.random((30, 9)) < 0.4).astype(float))
     n_c, n_q = 400, 8
-    Q = sp.csr_matrix((rng.random((n_c, n_q)) < 0.4).astype(float))
-    data = Dataset(L, Q, rng.integers(0, 30, n_c), (rng.random(n_c) < 0.3).astype(float), rng.random(n_c) + 0.5)
+    data = _random_dataset(rng, 30, 9, n_c, n_q, 0.4)
     rows, cols = active_pairs(data)
     flat = rows * n_q + cols
     serial = ActiveObjective(data, flat)
@@ -174,10 +180,8 @@ def test_own_lbfgs_takes_the_steps_of_scipys_lbfgsb(max_iter):
     from scipy.optimize import minimize
     from lang2ltl.model import minimize_lbfgs
     rng = np.random.default_rng(11)
-    L = sp.csr_matrix((rng.random((60, 12)) < 0.3).astype(float))
-    n_c, n_q = 900, 10
-    Q = sp.csr_matrix((rng.random((n_c, n_q)) < 0.3).astype(float))
-    data = Dataset(L, Q, rng.integers(0, 60, n_c), (rng.random(n_c) < 0.3).astype(float), rng.random(n_c) + 0.5)
+    n_q = 10
+    data = _random_dataset(rng, 60, 12, 900, n_q, 0.3)
     rows, cols = active_pairs(data)
     fun = ActiveObjective(data, rows * n_q + cols)
     x0 = rng.normal(0, 0.1, len(rows))
