@@ -22,11 +22,9 @@ from .model import Dataset
 class Vocabulary:
     """Feature names to ids, in order of first sight."""
 
-    def __init__(self, names: Iterable[str] = ()) -> None:
+    def __init__(self) -> None:
         self.ids: dict[str, int] = {}
         self._names: list[str] = []
-        for n in names:
-            self.id(n)
 
     def id(self, name: str) -> int:
         ids = self.ids
@@ -65,13 +63,11 @@ class FeatureRows:
         self._ids.extend({ids.setdefault(n, len(ids)) for n in names})
         self._ptr.append(len(self._ids))
 
-    def add_block(self, ids: array, lens: Sequence[int]) -> None:
-        """Rows already as ids: ``lens`` rows, taken from ``ids`` in order."""
+    def add_rows(self, other: "FeatureRows") -> None:
+        """``other``'s rows appended (ids of the same vocabulary)."""
         end = self._ptr[-1]
-        self._ids.extend(ids)
-        for n in lens:
-            end += n
-            self._ptr.append(end)
+        self._ids.extend(other._ids)
+        self._ptr.extend(end + p for p in other._ptr[1:])
 
     def __len__(self) -> int:
         return len(self._ptr) - 1
@@ -87,13 +83,6 @@ class FeatureRows:
     def names(self, vocab: Vocabulary, i: int) -> list[str]:
         """Row ``i``'s feature names, sorted (for tests and debugging)."""
         return sorted(vocab.names[j] for j in self.row(i))
-
-    def extended(self, other: "FeatureRows", remap: np.ndarray | None = None) -> "FeatureRows":
-        """These rows followed by ``other``'s (their ids renumbered through ``remap``)."""
-        p1, i1 = self.arrays()
-        p2, i2 = other.arrays()
-        ids = i2 if remap is None else remap[i2].astype(np.int32)
-        return FeatureRows(np.concatenate([p1, p2[1:] + p1[-1]]), np.concatenate([i1, ids]))
 
     def without(self, drop: np.ndarray) -> "FeatureRows":
         """The rows without the ids ``drop`` (a boolean mask over the vocabulary) marks."""
@@ -153,21 +142,18 @@ class Examples:
         self.missed.append(missed)
         return row
 
-    def rule_block(self, cands: Sequence[Iterable[str]]) -> tuple[array, list[int]]:
-        """Rule candidates as ids, for :meth:`add_rules`: phrases of the same words have the same rule
-        candidates (the first pass's dozens per phrase are most of all candidate rows), so callers keep
-        the blocks by words and intern each only once."""
-        ids = self.vocab.ids
-        flat, lens = array("i"), []
+    def rule_block(self, cands: Sequence[Iterable[str]]) -> FeatureRows:
+        """Rule candidates as rows of this vocabulary, for :meth:`add_rules`: phrases of the same words have
+        the same rule candidates (the first pass's dozens per phrase are most of all candidate rows), so
+        callers keep the blocks by words and intern each only once."""
+        block = FeatureRows()
         for feats in cands:
-            row = {ids.setdefault(n, len(ids)) for n in feats}
-            flat.extend(row)
-            lens.append(len(row))
-        return flat, lens
+            block.add(self.vocab, feats)
+        return block
 
-    def add_rules(self, block: tuple[array, list[int]], labels: Sequence[int]) -> None:
+    def add_rules(self, block: FeatureRows, labels: Sequence[int]) -> None:
         """The rule candidates of the last phrase row (a :meth:`rule_block` of these examples)."""
-        self.rule_cands.add_block(*block)
+        self.rule_cands.add_rows(block)
         self.rule_ptr.append(len(self.rule_cands))
         self.rule_labels.extend(labels)
 
@@ -185,12 +171,10 @@ def merge(parts: Sequence[Examples], vocab: Vocabulary | None = None) -> Example
     earlier round's, which then grows)."""
     vocab = vocab if vocab is not None else Vocabulary()
     out = Examples(vocab=vocab)
+    remaps = [np.fromiter((vocab.id(n) for n in part.vocab.names), dtype=np.int64, count=len(part.vocab))
+              for part in parts]
+    base = cbase = rbase = 0
     for part in parts:
-        remap = np.fromiter((vocab.id(n) for n in part.vocab.names), dtype=np.int64, count=len(part.vocab))
-        base, cbase, rbase = len(out.ling), len(out.cands), len(out.rule_cands)
-        out.ling = out.ling.extended(part.ling, remap)
-        out.cands = out.cands.extended(part.cands, remap)
-        out.rule_cands = out.rule_cands.extended(part.rule_cands, remap)
         out.cand_ptr += [p + cbase for p in part.cand_ptr[1:]]
         out.rule_ptr += [p + rbase for p in part.rule_ptr[1:]]
         for name in ("labels", "rule_labels", "counts", "missed", "repeats"):
@@ -198,7 +182,21 @@ def merge(parts: Sequence[Examples], vocab: Vocabulary | None = None) -> Example
         out.row_of.update({key: r + base for key, r in part.row_of.items()})
         for name in ("unreachable", "positives", "unaligned_spans", "phrases"):
             setattr(out, name, getattr(out, name) + getattr(part, name))
+        base, cbase, rbase = base + len(part.ling), cbase + len(part.cands), rbase + len(part.rule_cands)
+    out.ling, out.cands, out.rule_cands = (_joined([getattr(part, rows) for part in parts], remaps)
+                                           for rows in ("ling", "cands", "rule_cands"))
     return out
+
+
+def _joined(rows: Sequence[FeatureRows], remaps: Sequence[np.ndarray]) -> FeatureRows:
+    """The rows one after another, each part's ids renumbered through its remap (one copy of each array)."""
+    ptrs, ids, end = [np.zeros(1, dtype=np.int64)], [], 0
+    for part, remap in zip(rows, remaps):
+        p, i = part.arrays()
+        ptrs.append(p[1:] + end)
+        ids.append(remap[i].astype(np.int32))
+        end += int(p[-1])
+    return FeatureRows(np.concatenate(ptrs), np.concatenate(ids) if ids else None)
 
 
 def linguistic_index(ex: Examples, min_count: int) -> dict[str, int]:

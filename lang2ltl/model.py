@@ -309,9 +309,7 @@ class ThreadedObjective:
         run = self.pool.map
         u = np.concatenate(list(run(lambda S: S @ theta, self.S)))
         parts = list(run(self._loss, range(len(self.C)), [u] * len(self.C)))
-        v = parts[0][1]
-        for _, g in parts[1:]:
-            v = v + g
+        v = sum((g for _, g in parts[1:]), parts[0][1])
         grads = list(run(lambda k: self.ST[k] @ v[self.cells[k][0]:self.cells[k][1]], range(len(self.S))))
         value = sum(x for x, _ in parts) + 0.5 * l2 * float(np.dot(theta, theta))
         return value, sum(grads[1:], grads[0]) + l2 * theta
@@ -327,10 +325,15 @@ def _row_blocks(M: sp.csr_matrix, parts: int) -> tuple[list[int], list[sp.csr_ma
     return cuts, [M[a:b] for a, b in zip(cuts, cuts[1:])]
 
 
+def usable_cores() -> int:
+    """The CPU cores this process may run on (its affinity where the system tells it)."""
+    import os
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
 def objective_workers() -> int:
     """Threads for the training objective: two on a machine with two or more cores."""
-    import os
-    return min(THREADS, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
+    return min(THREADS, usable_cores())
 
 
 #: At most this many threads share the objective (its products are memory-bound: more gain little).
@@ -430,7 +433,7 @@ def minimize_lbfgs(fun, x0: np.ndarray, args: tuple = (), max_iter: int = 60, gt
             return out
         step0 = min(1.0 / float(np.linalg.norm(d)), 1e10) if it == 0 else 1.0
         search = DCSRCH(lambda t: at(t)[0], lambda t: float(np.dot(at(t)[1], d)), 1e-3, 0.9, 0.1, 0.0, 1e10)
-        step, f_new, _, task = search(step0, phi0=f, derphi0=dg, maxiter=max_ls)
+        step, _, _, task = search(step0, phi0=f, derphi0=dg, maxiter=max_ls)
         if step is None or task[:4] != b"CONV" and task[:4] != b"WARN":
             if restarted or not S:
                 message = "line search failed"

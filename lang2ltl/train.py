@@ -31,11 +31,11 @@ import numpy as np
 
 from .candidates import RULE_FAMILIES, BaseFeatureCache, Generator, PhraseLexicon, WorldFeatures, lexical_properties, rule_symbols
 from .discourse import Context, advance
-from .examples import Examples, linguistic_index, merge, symbol_index, to_dataset
+from .examples import Examples, FeatureRows, linguistic_index, merge, symbol_index, to_dataset
 from .features import STOP, phrase_views
 from .infer import _later_siblings, _sources, local_sources, sibling_sources
 from .lexicon import Lexicon, load_lexicon
-from .model import Model, train_counts, train_weights
+from .model import Model, train_counts, train_weights, usable_cores
 from .parse import Parser, Sentence
 from .spelling import Speller, vocabulary
 from .symbols import Symbol, parse_symbol
@@ -262,9 +262,9 @@ def _build_range(data: Sequence[AlignedSentence], lo: int, hi: int, st: BuildSet
     b = Examples()
     cache: dict = {}
     base_cache = BaseFeatureCache()   # as the grounder keeps it: phrases of the same words share base features
-    rule_blocks: dict[str, tuple] = {}
+    rule_blocks: dict[str, FeatureRows] = {}
 
-    def rules_of(plex: PhraseLexicon) -> tuple:
+    def rules_of(plex: PhraseLexicon) -> FeatureRows:
         block = rule_blocks.get(plex.key)
         if block is None:
             block = rule_blocks[plex.key] = b.rule_block(_rule_candidates(plex))
@@ -355,6 +355,8 @@ def build_examples(data: Sequence[AlignedSentence], anchors: dict[str, frozenset
 
 #: Below this many sentences work is done in this process (forking costs more).
 PARALLEL_MIN = 400
+#: At most this many forked workers share training's work (one per core of the 2-core machines).
+FORKED_WORKERS = 2
 #: Work is cut into this many ranges per worker, so that a worker that drew quick ones takes more.
 CHUNKS_PER_WORKER = 6
 _FORKED: tuple | None = None
@@ -371,8 +373,7 @@ def forked_map(fn: Callable[[Any, int, int], Any], n: int, state: Any, workers: 
     else in one call in this process."""
     global _FORKED
     import multiprocessing
-    import os
-    workers = workers if workers is not None else min(2, os.cpu_count() or 1)
+    workers = workers if workers is not None else min(FORKED_WORKERS, usable_cores())
     if workers < 2 or n < PARALLEL_MIN or "fork" not in multiprocessing.get_all_start_methods():
         return [fn(state, 0, n)]
     step = -(-n // (CHUNKS_PER_WORKER * workers))
