@@ -248,36 +248,24 @@ class Parser:
         word), so spaCy tags and attaches "grab the blue block on your left" rather than "garb the
         blue blcok on ur left". Offsets, spans and the sentence text stay those of the original text:
         a replaced word's tokens span the word it replaces."""
-        if not words:
-            return sent
+        return self.reparse_many([(sent, words)])[0]
+
+    def reparse_many(self, jobs: Sequence[tuple[Sentence, dict[int, str]]]) -> list[Sentence]:
+        """:meth:`reparse` of each (sentence, replacements) pair, the texts in one spaCy stream (a
+        sentence without replacements is itself). Each reparsed sentence's ``parse_ms`` grows by the
+        stream's time over the sentences in it."""
         t0 = time.perf_counter()
-        base = sent.span[0]
-        pieces: list[str] = []
-        starts: list[int] = []   # normalized char -> original offset of a token starting there
-        ends: list[int] = [base]  # normalized char boundary -> original offset of a token ending there
-        pos = base
-
-        def copy(upto: int) -> None:
-            nonlocal pos
-            for o in range(pos, upto):
-                pieces.append(sent.text[o - base])
-                starts.append(o)
-                ends.append(o + 1)
-            pos = upto
-
-        for t in sorted(sent.tokens, key=lambda t: t.start):
-            if t.i not in words:
-                continue
-            copy(t.start)
-            new = words[t.i]
-            pieces.append(new)
-            starts.extend([t.start] * len(new))
-            ends.extend([t.end] * len(new))
-            pos = t.end
-        copy(sent.span[1])
-        doc = self.nlp("".join(pieces))
-        out = _convert(sent.index, None, sent.span[0], sent.span[1], doc, 0.0, (starts, ends, sent.text))
-        return _with_time(out, sent.parse_ms + (time.perf_counter() - t0) * 1000)
+        todo = [(k, sent, _replaced(sent, words)) for k, (sent, words) in enumerate(jobs) if words]
+        out = [sent for sent, _ in jobs]
+        if not todo:
+            return out
+        docs = self.nlp.pipe("".join(pieces) for _, _, (pieces, _, _) in todo)
+        converted = [(k, _convert(sent.index, None, sent.span[0], sent.span[1], doc, 0.0, (starts, ends, sent.text)))
+                     for (k, sent, (_, starts, ends)), doc in zip(todo, docs)]
+        per = (time.perf_counter() - t0) * 1000 / len(todo)
+        for k, s in converted:
+            out[k] = _with_time(s, jobs[k][0].parse_ms + per)
+        return out
 
     def segment(self, text: str) -> list[tuple[int, int]]:
         """Character spans ``[start, end)`` of the sentences of ``text``, by the segmenter (or spaCy)."""
@@ -291,6 +279,36 @@ class Parser:
                 continue
             spans.append((tokens[0].idx, tokens[-1].idx + len(tokens[-1].text)))
         return spans
+
+
+def _replaced(sent: Sentence, words: dict[int, str]) -> tuple[list[str], list[int], list[int]]:
+    """The text :meth:`Parser.reparse` parses (as pieces), with, per character of it, the original offset
+    of a token starting there, and per character boundary, the original offset of a token ending there."""
+    base = sent.span[0]
+    pieces: list[str] = []
+    starts: list[int] = []
+    ends: list[int] = [base]
+    pos = base
+
+    def copy(upto: int) -> None:
+        nonlocal pos
+        for o in range(pos, upto):
+            pieces.append(sent.text[o - base])
+            starts.append(o)
+            ends.append(o + 1)
+        pos = upto
+
+    for t in sorted(sent.tokens, key=lambda t: t.start):
+        if t.i not in words:
+            continue
+        copy(t.start)
+        new = words[t.i]
+        pieces.append(new)
+        starts.extend([t.start] * len(new))
+        ends.extend([t.end] * len(new))
+        pos = t.end
+    copy(sent.span[1])
+    return pieces, starts, ends
 
 
 def _with_time(s: Sentence, ms: float) -> Sentence:

@@ -26,7 +26,7 @@ from __future__ import annotations
 import functools
 import string
 from dataclasses import replace
-from typing import Iterable
+from typing import Iterable, Sequence
 
 from .lexicon import Lexicon
 from .parse import Sentence, Token
@@ -130,17 +130,23 @@ class Speller:
     def fix(self, sent: Sentence) -> Sentence:
         """The sentence parsed again with its repairs (the same text and character spans), or itself;
         a verbless fragment is parsed once more with the verb it leaves out."""
-        words = self.repairs(sent)
-        out = self.parser.reparse(sent, words) if words else sent
-        slot = verb_slot(out)
-        if slot is None:
-            return out
-        at = next((t for t in sent.tokens if t.start == slot.start), None)
-        if at is None:
-            return out
-        words = dict(words)
-        words[at.i] = f"{FRAGMENT_VERB} {words.get(at.i, at.text)}"
-        return self.parser.reparse(sent, words)
+        return self.fix_many([sent])[0]
+
+    def fix_many(self, sents: Sequence[Sentence]) -> list[Sentence]:
+        """:meth:`fix` of each sentence, each round of parsing again in one spaCy stream (faster)."""
+        repairs = [self.repairs(s) for s in sents]
+        out = self.parser.reparse_many(list(zip(sents, repairs)))
+        fragments: list[tuple[int, dict[int, str]]] = []
+        for k, (sent, fixed) in enumerate(zip(sents, out)):
+            slot = verb_slot(fixed)
+            at = next((t for t in sent.tokens if t.start == slot.start), None) if slot is not None else None
+            if at is not None:
+                words = dict(repairs[k])
+                words[at.i] = f"{FRAGMENT_VERB} {words.get(at.i, at.text)}"
+                fragments.append((k, words))
+        for (k, _), again in zip(fragments, self.parser.reparse_many([(sents[k], w) for k, w in fragments])):
+            out[k] = again
+        return out
 
 
 #: The verb a verbless fragment leaves out: the commonest command verb of the corpus.

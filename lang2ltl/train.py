@@ -147,10 +147,11 @@ def _align_chunk(state: tuple, lo: int, hi: int) -> list[AlignedSentence]:
 
 
 def aligned_sentences(entries: Iterable, parser: Parser | None = None,
-                      normalize: Callable[[Sentence], Sentence] | None = None,
+                      normalize: Callable[[Sequence[Sentence]], list[Sentence]] | None = None,
                       parses: Sequence | None = None, workers: int | None = 1) -> list[AlignedSentence]:
     """Parse and align every sentence of the corpus entries (true context threaded through).
-    ``normalize`` (spelling repair, :meth:`Speller.fix`) may parse a sentence again before alignment;
+    ``normalize`` (spelling repair of a batch of sentences, :meth:`Speller.fix_many`) may parse sentences
+    again before alignment;
     ``parses`` are the entries' parses when the caller has them already. Entries are independent:
     with ``workers`` (None: as many as :func:`forked_map` uses) forked workers share them."""
     entries = list(entries)
@@ -160,19 +161,30 @@ def aligned_sentences(entries: Iterable, parser: Parser | None = None,
 
 def _aligned(entries: Sequence, parser: Parser, normalize, parses) -> list[AlignedSentence]:
     out = []
+    if parses is None:
+        parses = parser.parse_many([(e.text, [s.span for s in e.sentences]) for e in entries])
+    sents = [s for p in parses for s in p.sentences]
+    fixed = normalize(sents) if normalize is not None else sents   # one batch: spaCy parses it faster
+    at = 0
     for k, e in enumerate(entries):
         world = e.world()
-        parse = parses[k] if parses is not None else parser.parse(e.text, [s.span for s in e.sentences])
+        symbols: dict[str, Symbol] = {}   # an entry's symbols, parsed once (a root is also a phrase)
+
+        def symbol(text: str) -> Symbol:
+            out = symbols.get(text)
+            if out is None:
+                out = symbols[text] = parse_symbol(text, world)
+            return out
         ctx = Context()
-        for i, (sent, ann) in enumerate(zip(parse.sentences, e.sentences)):
-            if normalize is not None:
-                sent = normalize(sent)
-            annotated = [(p.span, tuple(parse_symbol(t, world) for t in p.symbols)) for p in ann.phrases]
+        n = len(parses[k].sentences)
+        for i, (sent, ann) in enumerate(zip(fixed[at:at + n], e.sentences)):
+            annotated = [(p.span, tuple(symbol(t) for t in p.symbols)) for p in ann.phrases]
             gold, unmatched = align(e.text, sent, annotated, ann.span)
-            root = frozenset(parse_symbol(t, world) for t in ann.root.symbols)
+            root = frozenset(symbol(t) for t in ann.root.symbols)
             gold[sent.root.id] = root
             out.append(AlignedSentence(sent, world, gold, root, i == 0, ctx, e.id, unmatched))
             ctx = advance(ctx, i, root, sent.text, [x for _, syms in annotated for x in syms])
+        at += n
     return out
 
 
@@ -466,7 +478,7 @@ def train(entries: Sequence, l2: float = L2, max_iter: int = MAX_ITER, negative_
     vocab = vocabulary(s for p in parses for s in p.sentences)
     speller = Speller(vocab, lex, parser)
     # Misspelt words and shorthand train as the words they stand for, parsed as such.
-    data = aligned_sentences(entries, parser, speller.fix, parses, workers=None)
+    data = aligned_sentences(entries, parser, speller.fix_many, parses, workers=None)
     t_parse = time.perf_counter()
     anchors = learn_anchors(data)
     avoid = set(avoid_words) if avoid_words is not None else _holdout_words()
