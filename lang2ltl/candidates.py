@@ -190,6 +190,64 @@ class WorldFeatures:
             n = self._set_sizes[sym] = len([c for c in self.present_cubes if self.set_member(c, sym)])
         return n
 
+    @cached_property
+    def arriving_ids(self) -> tuple[str, ...]:
+        """The cubes that are not on the scene yet: an action on one can only wait for it ("whenever")."""
+        return tuple(o.id for o in self.world.arriving_cubes)
+
+    def arrival(self, sym: Symbol) -> str | None:
+        """How an instruction involves a cube that arrives later: ``"obj"`` when it names one (as its object,
+        or as a region's reference), ``"set"`` when one of its sets would take one in, else None. Kept per
+        symbol."""
+        if not self.arriving_ids:
+            return None
+        memo = self.__dict__.setdefault("_arrival", {})
+        if sym in memo:
+            return memo[sym]
+        out = None
+        for sub in sym.walk():
+            if sub.kind == "object" and sub.id in self.arriving_ids:
+                out = "obj"
+                break
+            if sub.group == SET and out is None and any(self.set_member(c, sub) for c in self.arriving_ids):
+                out = "set"
+        memo[sym] = out
+        return out
+
+    def already_there(self, obj: Symbol, region: Symbol) -> bool:
+        """Whether the object (every present cube of a set) already rests in or on ``region`` at the start:
+        putting it there would change nothing ("the purple ones stay on the table" is no such command).
+        Kept per arguments."""
+        memo = self.__dict__.setdefault("_already", {})
+        key = (obj, region)
+        out = memo.get(key)
+        if out is None:
+            out = memo[key] = self._already_there(obj, region)
+        return out
+
+    def _already_there(self, obj: Symbol, region: Symbol) -> bool:
+        ref = region.get("ref")
+        if not isinstance(ref, Symbol) or ref.kind not in ("object", TABLE) or region.kind not in ("in", "on"):
+            return False
+        target = TABLE if ref.kind == TABLE else ref.id
+        if obj.kind == "object":
+            ids = [obj.id] if obj.id in self.world and self.world.get(obj.id).is_cube else []
+        elif obj.group == SET:
+            ids = [c for c in self.present_cubes if self.set_member(c, obj)]
+        else:
+            ids = []
+        if not ids:
+            return False
+        for c in ids:
+            o = self.world.get(c)
+            if o.held_by or o.arrives_at_ms is not None:
+                return False
+            if region.kind == "in" and self.world.facts.bin_of(c) != target:
+                return False
+            if region.kind == "on" and o.on != target:
+                return False
+        return True
+
     def set_member(self, cube: str, sym: Symbol) -> bool:
         """:func:`_set_member` in this world, kept per arguments."""
         key = (cube, sym)
@@ -1144,6 +1202,8 @@ class Generator:
             return tuple(f), osym.group, None, any(x.phrase != "implicit" for x in regs)
         ref = r.symbol.get("ref")
         f += [f"act:r_{r.symbol.kind}", f"act:r_d{min(r.depth, 2)}"]
+        if self.wf.already_there(osym, r.symbol):
+            f.append("act:r_holds")  # the object is there already
         r_bin = ref is not None and ref.kind == "object" and world.get(ref.id).is_bin
         if r.phrase == "implicit":
             f.append("act:r_implicit_table")
@@ -1306,6 +1366,8 @@ class Generator:
         # and "pick up the blue cube" differ only by what the wrapper adds (the NEG, the trigger).
         for sym, how in inner:
             base = self._inner_feats(sym)
+            arrival = self.wf.arrival(sym)
+            mentioned = set(sym.walk()) if senses else ()
             for w in ("whenever", "repeat"):
                 if self.adm is not None and not self.adm.allows_kind(w):
                     continue
@@ -1314,6 +1376,10 @@ class Generator:
                     feats.append(f"wrap:{w}_sense")
                     if any(s.symbol.get("object") == sym.get("object") for s in senses):
                         feats.append("wrap:sense_same_obj")
+                    elif any(s.symbol.get("object") in mentioned for s in senses):
+                        feats.append("wrap:sense_in_action")  # "once the yellow one is in, put the green on it"
+                if arrival is not None:
+                    feats.append(f"wrap:{w}_arriving_{arrival}")
                 self.add(self.wf.wrapped(w, sym), base + feats)
             for st in states:
                 self.add(self.wf.symbol("until", (("rule", sym), ("state", st.symbol))),

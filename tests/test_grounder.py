@@ -88,6 +88,37 @@ def _tiny_dataset(rng):
     return Dataset(L, Q, rows, y, rng.random(20) + 0.5)
 
 
+def test_actions_see_a_cube_already_in_place_and_wrappers_see_a_cube_yet_to_arrive():
+    world = parse_world({"objects": [
+        {"id": "r1", "type": "cube", "color": "red", "position": [-0.05, 0.20, 0.02]},
+        {"id": "r2", "type": "cube", "color": "red", "position": [-0.10, 0.45, 0.05], "on": "left_bin"},
+        {"id": "y1", "type": "cube", "color": "yellow", "position": [-0.05, -0.20, 0.02], "arrives_at_ms": 3000},
+        {"id": "left_bin", "type": "bin", "position": [-0.10, 0.45, 0.0]},
+    ]})
+    wf = WorldFeatures(world)
+    sym = lambda t: parse_symbol(t, world)  # noqa: E731
+    assert wf.already_there(sym("r2"), sym("in(left_bin)")) and not wf.already_there(sym("r1"), sym("in(left_bin)"))
+    assert wf.already_there(sym("r1"), sym("on(table)")) and not wf.already_there(sym("r2"), sym("on(table)"))
+    assert not wf.already_there(sym("all(colour=red)"), sym("in(left_bin)"))   # r1 is not in it
+    assert not wf.already_there(sym("y1"), sym("on(table)"))   # not there yet
+    assert wf.arrival(sym("place(object=r1, region=on(y1))")) == "obj"
+    assert wf.arrival(sym("place(object=all(colour=yellow), region=in(left_bin))")) == "set"
+    assert wf.arrival(sym("place(object=all(colour=red), region=in(left_bin))")) is None
+    plex = PhraseLexicon((), {}, None, {})
+    sense = Source(sym("sense(object=y1)"), "x", 1, "SBAR", "advcl", (0, 20))
+    desc = [sense, Source(sym("y1"), "x", 2, "NP", "nsubj", (5, 12)), Source(sym("r1"), "x", 1, "NP", "dobj", (25, 30)),
+            Source(sym("on(y1)"), "x", 1, "PP", "prep", (31, 40))]
+    by = {str(c.symbol): c for c in Generator(wf, Context(), plex, "VP", (0, 40), desc, None, True).generate()}
+    wrapped = by["whenever(place(object=r1, region=on(y1)))"].feats
+    assert {"wrap:whenever_arriving_obj", "wrap:sense_in_action"} <= wrapped
+    assert "wrap:whenever_arriving_obj" not in by["place(object=r1, region=on(y1))"].feats
+    kept = {str(c.symbol): c for c in Generator(wf, Context(), plex, "VP", (0, 40),
+                                                [Source(sym("r2"), "x", 1, "NP", "nsubj", (0, 10)),
+                                                 Source(sym("in(left_bin)"), "x", 1, "PP", "prep", (11, 30))],
+                                                None, True).generate()}
+    assert "act:r_holds" in kept["place(object=r2, region=in(left_bin))"].feats
+
+
 def test_objective_over_repeated_phrase_rows_equals_a_per_candidate_reference():
     """Phrases with the same linguistic features share one row of L @ W; the value and the gradient
     are still those of the plain per-candidate sums."""
@@ -432,6 +463,24 @@ def test_shorthand_is_written_out_and_parsed_again_with_the_original_spans(parse
     assert fixed.text == sent.text == text[fixed.span[0]:fixed.span[1]]
     assert fixed.parse_ms > sent.parse_ms      # the second parse counts as parsing
     assert all(text[p.span[0]:p.span[1]].strip() == text[p.span[0]:p.span[1]] for p in fixed.phrases)
+
+
+def test_spelling_repair_of_a_batch_parses_each_sentence_as_one_at_a_time(parser):
+    """Training repairs all its sentences in one spaCy stream per round (typos, then verbless fragments);
+    each comes out as its own :meth:`Speller.fix` would parse it."""
+    from lang2ltl.lexicon import load_lexicon
+    from lang2ltl.spelling import Speller, vocabulary
+    sents = [s for t in ("Pick up the red one. stack the 2 on ur left pls", "red in left bin. Then the blue one.",
+                         "grab the blu blcok. Put it in the rihgt bin.") for s in parser.parse(t).sentences]
+    train = parser.parse("Grab the blue block. Put the blue block in the right bin. Grab the block on the right.")
+    sp_ = Speller(vocabulary(train.sentences), load_lexicon(), parser)
+    batch = sp_.fix_many(sents)
+    one = [sp_.fix(s) for s in sents]
+    key = lambda s: (s.text, s.span, [(t.i, t.text, t.pos, t.dep, t.head, t.start, t.end) for t in s.tokens],  # noqa: E731
+                     [(p.type, p.span) for p in s.phrases])
+    assert [key(s) for s in batch] == [key(s) for s in one]
+    assert sum(b is not s for b, s in zip(batch, sents)) >= 3   # typos, shorthand and a fragment were parsed again
+    assert sp_.fix_many([]) == []
 
 
 def test_reparse_maps_replaced_words_to_the_words_they_replace(parser):
