@@ -44,7 +44,7 @@ from .groundings import Groundings, PhraseGrounding, SentenceGroundings
 from .lexicon import Lexicon, load_lexicon
 from .model import Model, grouped_row_sums, log_sigmoid
 from .parse import Parse, Parser, Sentence
-from .symbols import Symbol
+from .symbols import MARKER_KINDS, Symbol
 from .world import World
 
 MODES = ("dcg", "hdcg", "mdcg", "hmdcg")
@@ -103,6 +103,19 @@ def kbest_assignments(logits: np.ndarray, k: int, log_count: np.ndarray | None =
     """
     zl = np.asarray(logits, dtype=float).tolist()  # Python floats: the same doubles, without numpy scalar overhead
     return _kbest(zl, k, None if log_count is None else [float(x) for x in log_count])
+
+
+def root_kbest(zl: list[float], k: int, lc: list[float] | None, cands: Sequence[Candidate]
+               ) -> list[tuple[float, frozenset[int]]]:
+    """:func:`_kbest` of a sentence's root, but for assignments of temporal markers alone: "then" orders a
+    sentence's goals after the last one's, and with no goal it says nothing the spec could use (no
+    sentence of the corpus means that). Exact: with m marker candidates at most 2^m - 1 such sets are
+    among the best, so that many more are enumerated and dropped (the empty assignment always stays)."""
+    markers = {i for i, c in enumerate(cands) if c.symbol.kind in MARKER_KINDS}
+    if not markers:
+        return _kbest(zl, k, lc)
+    found = _kbest(zl, k + 2 ** len(markers) - 1, lc)
+    return [(lp, chosen) for lp, chosen in found if not chosen or not chosen <= markers][:k]
 
 
 def _kbest(zl: list[float], k: int, lc: list[float] | None) -> list[tuple[float, frozenset[int]]]:
@@ -298,7 +311,7 @@ class Grounder:
                                       rank, local=loc, siblings=sib).generate()
                     zl = _ranked_logits_memo(ranked, rank_of, cands, keep)
                     best = []
-                    for lp, chosen in _kbest(zl, beam, lc):
+                    for lp, chosen in (root_kbest(zl, beam, lc, cands) if is_root else _kbest(zl, beam, lc)):
                         syms = frozenset(cands[i].symbol for i in chosen)
                         probs = tuple((cands[i].symbol, float(1 / (1 + math.exp(-zl[i])))) for i in sorted(chosen))
                         best.append((lp, syms, probs))

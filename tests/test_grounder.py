@@ -251,6 +251,20 @@ def test_kbest_assignments_are_exact_with_and_without_a_count_factor():
         assert np.allclose([g[0] for g in got], sorted(brute, reverse=True)[:8])
 
 
+def test_a_root_is_never_a_temporal_marker_alone():
+    """"After that, the green one goes on top": a root that is only "then" orders nothing, so the root's
+    best assignments skip it (exactly: every other assignment keeps its rank and score)."""
+    cands = [Candidate(Symbol("then")), Candidate(Symbol("first")), Candidate(parse_symbol("pick(object=r1)", WORLD))]
+    zl, lc = [3.0, 0.5, -1.0], [math.log(p) for p in (0.05, 0.8, 0.1, 0.05)]
+    plain = infer._kbest(zl, 12, lc)
+    assert plain[0][1] == frozenset({0})             # "then" alone would win
+    got = infer.root_kbest(zl, 3, lc, cands)
+    assert [c for _, c in got] == [c for _, c in plain if not c or not c <= {0, 1}][:3]
+    assert all(math.isclose(a, b) for (a, _), (b, _) in zip(got, [x for x in plain if not x[1] or 2 in x[1]]))
+    assert frozenset({0, 2}) in [c for _, c in got]   # "then" with an instruction is fine
+    assert [c for _, c in infer.root_kbest([2.0], 2, None, [Candidate(Symbol("then"))])] == [frozenset()]
+
+
 def test_beam_search_equals_brute_force_on_a_small_tree(monkeypatch, parser):
     """Narrow test of the search: a stub generator gives each phrase three candidates whose logits
     depend on the children's groundings; the real inference code must find the brute-force optimum."""
