@@ -256,6 +256,10 @@ class BuildSettings:
     avoid: frozenset[str] = frozenset()
     seed: int = 0
     first_round: Examples | None = None
+    #: The phrase lexicons' caches (word relations, base features: they depend only on the words, the anchors
+    #: and the lexicon), shared by every range one process builds: a forked worker keeps its own copy
+    #: across the ranges it is given.
+    caches: dict = field(default_factory=dict, compare=False, repr=False)
 
 
 def _rule_candidates(plex: PhraseLexicon) -> list[list[str]]:
@@ -272,8 +276,9 @@ def _rule_labels(gold: frozenset[Symbol], world: World) -> list[int]:
 def _build_range(data: Sequence[AlignedSentence], lo: int, hi: int, st: BuildSettings) -> Examples:
     """The examples of sentences ``lo``..``hi`` (see :func:`build_examples`)."""
     b = Examples()
-    cache: dict = {}
-    base_cache = BaseFeatureCache()   # as the grounder keeps it: phrases of the same words share base features
+    cache: dict = st.caches.setdefault("lexicon", {})
+    # as the grounder keeps it: phrases of the same words share base features
+    base_cache: BaseFeatureCache = st.caches.setdefault("base", BaseFeatureCache())
     rule_blocks: dict[str, FeatureRows] = {}
 
     def rules_of(plex: PhraseLexicon) -> FeatureRows:
@@ -494,7 +499,8 @@ def train(entries: Sequence, l2: float = L2, max_iter: int = MAX_ITER, negative_
         ds = to_dataset(ex, ling_index, sym_index, negative_rate, random.Random(0))
         W, stats = train_weights(ds, l2=l2, max_iter=max_iter, names=(_names(ling_index), _names(sym_index)))
         t_round1 = time.perf_counter()
-        CW = train_counts(ds.L, np.asarray(ex.counts), l2=l2)
+        # the count factor learns how many groundings the words ask for, those the candidates miss included
+        CW = train_counts(ds.L, np.asarray(ex.counts) + np.asarray(ex.missed), l2=l2)
         rule_sym, RW, rstats = rules.result()
     t_rules = time.perf_counter()
     stats2 = None
