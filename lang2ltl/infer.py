@@ -44,6 +44,7 @@ from .groundings import Groundings, PhraseGrounding, SentenceGroundings
 from .lexicon import Lexicon, load_lexicon
 from .model import Model, grouped_row_sums, log_sigmoid
 from .parse import Parse, Parser, Sentence
+from .symbols import INSTRUCTION_KINDS as GOAL_KINDS
 from .symbols import MARKER_KINDS, Symbol
 from .world import World
 
@@ -105,17 +106,71 @@ def kbest_assignments(logits: np.ndarray, k: int, log_count: np.ndarray | None =
     return _kbest(zl, k, None if log_count is None else [float(x) for x in log_count])
 
 
+#: How many of a root's best assignments :func:`root_kbest` looks through for well-formed ones.
+ROOT_LOOKAHEAD = 64
+
+
 def root_kbest(zl: list[float], k: int, lc: list[float] | None, cands: Sequence[Candidate]
                ) -> list[tuple[float, frozenset[int]]]:
-    """:func:`_kbest` of a sentence's root, but for assignments of temporal markers alone: "then" orders a
-    sentence's goals after the last one's, and with no goal it says nothing the spec could use (no
-    sentence of the corpus means that). Exact: with m marker candidates at most 2^m - 1 such sets are
-    among the best, so that many more are enumerated and dropped (the empty assignment always stays)."""
-    markers = {i for i, c in enumerate(cands) if c.symbol.kind in MARKER_KINDS}
-    if not markers:
+    """:func:`_kbest` of a sentence's root, without the assignments that are not well-formed goals:
+    - temporal markers alone: "then" orders a sentence's goals after the last one's, and with no goal it
+      says nothing the spec could use;
+    - an instruction together with one that contains it ("place r2" and "first place r2, then place b3"):
+      the same goal said twice.
+    No sentence of the corpus means either. The best ``k + ROOT_LOOKAHEAD`` assignments are looked
+    through, so the result is exact unless more ill-formed ones than that come first; then the best
+    ill-formed ones are repaired (the contained instruction, the lone markers dropped) and scored."""
+    markers = frozenset(i for i, c in enumerate(cands) if c.symbol.kind in MARKER_KINDS)
+    inside = _nested_pairs(cands)
+    if not markers and not inside:
         return _kbest(zl, k, lc)
-    found = _kbest(zl, k + 2 ** len(markers) - 1, lc)
-    return [(lp, chosen) for lp, chosen in found if not chosen or not chosen <= markers][:k]
+    # usually a few more than k suffice: only then is the whole look-ahead enumerated
+    for want in (k + 2 ** min(len(markers), 3) + (3 if inside else 0), k + ROOT_LOOKAHEAD):
+        found = _kbest(zl, want, lc)
+        kept = [(lp, chosen) for lp, chosen in found if _well_formed(chosen, markers, inside)]
+        if len(kept) >= k or len(found) < want:
+            return kept[:k]
+    have = {chosen for _, chosen in kept}
+    for _, chosen in found:
+        fixed = frozenset(chosen - {i for i, j in inside if i in chosen and j in chosen})
+        if fixed and fixed <= markers:
+            fixed = frozenset()
+        if fixed not in have:
+            have.add(fixed)
+            kept.append((_assignment_logp(zl, lc, fixed), fixed))
+    return sorted(kept, key=lambda x: -x[0])[:k]
+
+
+def _well_formed(chosen: frozenset[int], markers: frozenset[int], inside: Sequence[tuple[int, int]]) -> bool:
+    if chosen and chosen <= markers:
+        return False
+    return not any(i in chosen and j in chosen for i, j in inside)
+
+
+def _assignment_logp(zl: list[float], lc: list[float] | None, chosen: frozenset[int]) -> float:
+    """The log-probability :func:`_kbest` gives the assignment ``chosen``."""
+    log1p, exp = math.log1p, math.exp
+    const = float(sum([-log1p(exp(x)) if x < 0 else -x - log1p(exp(-x)) for x in zl]))
+    prior = 0.0 if lc is None else lc[min(len(chosen), len(lc) - 1)]
+    return const + sum(zl[i] for i in sorted(chosen, key=zl.__getitem__, reverse=True)) + prior
+
+
+_COMPOSITE_KINDS = frozenset({"sequence", "never", "whenever", "repeat", "until"})
+
+
+def _nested_pairs(cands: Sequence[Candidate]) -> list[tuple[int, int]]:
+    """(i, j) for every candidate i whose symbol occurs strictly inside candidate j's (instructions only)."""
+    at = {c.symbol: i for i, c in enumerate(cands) if c.symbol.kind in GOAL_KINDS}
+    if len(at) < 2:
+        return []
+    out = []
+    for j, c in enumerate(cands):
+        if c.symbol.kind not in _COMPOSITE_KINDS:   # only these hold an instruction inside
+            continue
+        walk = c.symbol.walk()
+        next(walk)
+        out += [(at[sub], j) for sub in walk if sub in at]
+    return out
 
 
 def _kbest(zl: list[float], k: int, lc: list[float] | None) -> list[tuple[float, frozenset[int]]]:

@@ -432,11 +432,16 @@ def repeat_weights(n_phrases: int, repeats: Sequence[int]) -> np.ndarray:
     return 1.0 + np.bincount(np.asarray(repeats, dtype=np.int64), minlength=n_phrases)[:n_phrases]
 
 
-def _train_rules(ex: Examples, ling: dict[str, int], l2: float, max_iter: int) -> tuple[dict[str, int], np.ndarray, dict]:
-    """The first-pass model: which rule symbols (admissible kinds, colours, relations, actions) a phrase uses."""
+def _train_rules(ex: Examples, ling: dict[str, int], l2: float, max_iter: int
+                 ) -> tuple[dict[str, int], np.ndarray, dict, np.ndarray]:
+    """The first-pass model (which rule symbols, admissible kinds, colours, relations, actions, a phrase
+    uses), then the count factor's (how many groundings the words ask for, those the candidates miss
+    included) over the same linguistic rows."""
     rule_sym = symbol_index(ex.vocab, ex.rule_cands)
-    RW, stats = train_weights(to_dataset(ex, ling, rule_sym, rules=True), l2=l2, max_iter=max_iter)
-    return rule_sym, RW, stats
+    rds = to_dataset(ex, ling, rule_sym, rules=True)
+    RW, stats = train_weights(rds, l2=l2, max_iter=max_iter)
+    CW = train_counts(rds.L, np.asarray(ex.counts) + np.asarray(ex.missed), l2=l2)
+    return rule_sym, RW, stats, CW
 
 
 @contextmanager
@@ -493,15 +498,14 @@ def train(entries: Sequence, l2: float = L2, max_iter: int = MAX_ITER, negative_
     t_feats = time.perf_counter()
     ling_index = linguistic_index(ex, MIN_LING_COUNT)
     sym_index = symbol_index(ex.vocab, ex.cands)
-    # HDCG's first-pass (rule) model trains alongside: each fills the time the other spends in serial steps
+    # HDCG's first-pass (rule) model and the count factor train alongside: each fills the time the other
+    # spends in serial steps
     with ThreadPoolExecutor(1, thread_name_prefix="rules") as side:
         rules = side.submit(_train_rules, ex, ling_index, l2, max_iter)
         ds = to_dataset(ex, ling_index, sym_index, negative_rate, random.Random(0))
         W, stats = train_weights(ds, l2=l2, max_iter=max_iter, names=(_names(ling_index), _names(sym_index)))
         t_round1 = time.perf_counter()
-        # the count factor learns how many groundings the words ask for, those the candidates miss included
-        CW = train_counts(ds.L, np.asarray(ex.counts) + np.asarray(ex.missed), l2=l2)
-        rule_sym, RW, rstats = rules.result()
+        rule_sym, RW, rstats, CW = rules.result()
     t_rules = time.perf_counter()
     stats2 = None
     repeated = 0

@@ -5,6 +5,7 @@ import json
 import math
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -263,6 +264,46 @@ def test_a_root_is_never_a_temporal_marker_alone():
     assert all(math.isclose(a, b) for (a, _), (b, _) in zip(got, [x for x in plain if not x[1] or 2 in x[1]]))
     assert frozenset({0, 2}) in [c for _, c in got]   # "then" with an instruction is fine
     assert [c for _, c in infer.root_kbest([2.0], 2, None, [Candidate(Symbol("then"))])] == [frozenset()]
+
+
+def test_a_root_never_says_an_instruction_and_one_that_contains_it():
+    """"place r1" and "first place r1, then pick b1" as two goals say the first twice: the root's best
+    assignments skip every set holding both, and are otherwise the exact best."""
+    syms = ["place(object=r1, region=in(left_bin))", "pick(object=b1)",
+            "sequence(first=place(object=r1, region=in(left_bin)), then=pick(object=b1))", "never(pick(object=b1))"]
+    cands = [Candidate(parse_symbol(t, WORLD)) for t in syms]
+    assert sorted(infer._nested_pairs(cands)) == [(0, 2), (1, 2), (1, 3)]
+    zl = [2.0, 1.5, 1.8, 1.0]
+    plain = infer._kbest(zl, 16, None)
+    assert {0, 2} <= plain[0][1]                       # unconstrained, both would be chosen
+    got = infer.root_kbest(zl, 5, None, cands)
+    ok = [(lp, c) for lp, c in plain if not ({0, 2} <= c or {1, 2} <= c or {1, 3} <= c)]
+    assert [c for _, c in got] == [c for _, c in ok][:5]
+    assert all(math.isclose(a, b) for (a, _), (b, _) in zip(got, ok))
+    assert len(infer.root_kbest(zl, 50, None, cands)) == len(ok)   # all of them, when fewer than asked
+
+
+@pytest.mark.parametrize("lookahead", [2, 64])
+def test_a_root_crowded_with_ill_formed_assignments_is_repaired_in_bounded_time(lookahead, monkeypatch):
+    """One likely action inside twelve likely sequences: nearly every good assignment holds a pair. The
+    look-ahead is bounded; past it, the best ill-formed assignments lose their contained instruction and
+    are scored as :func:`_kbest` scores any assignment."""
+    act = "place(object=r1, region=in(left_bin))"
+    picks = [f"pick(object={o}{a})" for o in ("r2", "b1") for a in ("", ", arm=left", ", arm=right")]
+    seqs = [f"sequence(first={act}, then={p})" for p in picks] + [f"sequence(first={p}, then={act})" for p in picks]
+    cands = [Candidate(parse_symbol(t, WORLD)) for t in [act] + seqs]
+    zl = [4.0] + [3.0 - 0.01 * i for i in range(len(seqs))]
+    lc = [math.log(p) for p in (0.01, 0.3, 0.5, 0.19)]
+    monkeypatch.setattr(infer, "ROOT_LOOKAHEAD", lookahead)   # 2: the best 5 are all ill-formed, so repaired
+    t0 = time.perf_counter()
+    got = infer.root_kbest(zl, 3, lc, cands)
+    assert time.perf_counter() - t0 < 1.0
+    inside = infer._nested_pairs(cands)
+    assert len(got) == 3 and all(infer._well_formed(c, frozenset(), inside) for _, c in got)
+    assert all(math.isclose(lp, infer._assignment_logp(zl, lc, c)) for lp, c in got)
+    assert [lp for lp, _ in got] == sorted((lp for lp, _ in got), reverse=True)
+    best = infer._kbest(zl, 1, lc)[0]
+    assert math.isclose(infer._assignment_logp(zl, lc, best[1]), best[0])   # the same score as the search's
 
 
 def test_beam_search_equals_brute_force_on_a_small_tree(monkeypatch, parser):
