@@ -135,7 +135,7 @@ class Speller:
     def fix_many(self, sents: Sequence[Sentence]) -> list[Sentence]:
         """:meth:`fix` of each sentence, each round of parsing again in one spaCy stream (faster)."""
         repairs = [self.repairs(s) for s in sents]
-        out = self.parser.reparse_many(list(zip(sents, repairs)))
+        out = self._reparse_many(list(zip(sents, repairs)))
         fragments: list[tuple[int, dict[int, str]]] = []
         for k, (sent, fixed) in enumerate(zip(sents, out)):
             slot = verb_slot(fixed)
@@ -144,9 +144,17 @@ class Speller:
                 words = dict(repairs[k])
                 words[at.i] = f"{FRAGMENT_VERB} {words.get(at.i, at.text)}"
                 fragments.append((k, words))
-        for (k, _), again in zip(fragments, self.parser.reparse_many([(sents[k], w) for k, w in fragments])):
+        for (k, _), again in zip(fragments, self._reparse_many([(sents[k], w) for k, w in fragments])):
             out[k] = again
         return out
+
+    def _reparse_many(self, jobs: list[tuple[Sentence, dict[int, str]]]) -> list[Sentence]:
+        """The parser's ``reparse_many``, or its ``reparse`` one sentence at a time (a parser need only
+        have ``reparse``)."""
+        many = getattr(self.parser, "reparse_many", None)
+        if many is not None:
+            return many(jobs)
+        return [self.parser.reparse(s, w) if w else s for s, w in jobs]
 
 
 #: The verb a verbless fragment leaves out: the commonest command verb of the corpus.

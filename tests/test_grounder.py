@@ -537,6 +537,12 @@ def test_spelling_repair_of_a_batch_parses_each_sentence_as_one_at_a_time(parser
     assert sum(b is not s for b, s in zip(batch, sents)) >= 3   # typos, shorthand and a fragment were parsed again
     assert sp_.fix_many([]) == []
 
+    class OneAtATime:   # a parser need only have ``reparse`` (the nonce bench's held parser has no more)
+        def reparse(self, sent, words):
+            return parser.reparse(sent, words)
+    plain = Speller(vocabulary(train.sentences), load_lexicon(), OneAtATime())
+    assert [key(s) for s in plain.fix_many(sents)] == [key(s) for s in one]
+
 
 def test_reparse_maps_replaced_words_to_the_words_they_replace(parser):
     """A replacement of another length ("u" -> "you", "w" -> "with") spans the typed word exactly,
