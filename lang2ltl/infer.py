@@ -149,10 +149,8 @@ def _well_formed(chosen: frozenset[int], markers: frozenset[int], inside: Sequen
 
 def _assignment_logp(zl: list[float], lc: list[float] | None, chosen: frozenset[int]) -> float:
     """The log-probability :func:`_kbest` gives the assignment ``chosen``."""
-    log1p, exp = math.log1p, math.exp
-    const = float(sum([-log1p(exp(x)) if x < 0 else -x - log1p(exp(-x)) for x in zl]))
     prior = 0.0 if lc is None else lc[min(len(chosen), len(lc) - 1)]
-    return const + sum(zl[i] for i in sorted(chosen, key=zl.__getitem__, reverse=True)) + prior
+    return _all_false_logp(zl) + sum(zl[i] for i in sorted(chosen, key=zl.__getitem__, reverse=True)) + prior
 
 
 _COMPOSITE_KINDS = frozenset({"sequence", "never", "whenever", "repeat", "until"})
@@ -173,12 +171,17 @@ def _nested_pairs(cands: Sequence[Candidate]) -> list[tuple[int, int]]:
     return out
 
 
+def _all_false_logp(zl: list[float]) -> float:
+    """The log-probability of every variable false: the sum of log_sigmoid(-x), inlined (the same
+    expressions, in the same order)."""
+    log1p, exp = math.log1p, math.exp
+    return float(sum([-log1p(exp(x)) if x < 0 else -x - log1p(exp(-x)) for x in zl]))
+
+
 def _kbest(zl: list[float], k: int, lc: list[float] | None) -> list[tuple[float, frozenset[int]]]:
     """:func:`kbest_assignments` of the logits ``zl`` and count log-probabilities ``lc`` as Python floats."""
     n = len(zl)
-    # sum of log_sigmoid(-x), inlined (the same expressions, in the same order)
-    log1p, exp = math.log1p, math.exp
-    const = float(sum([-log1p(exp(x)) if x < 0 else -x - log1p(exp(-x)) for x in zl]))
+    const = _all_false_logp(zl)
     # np.argsort(-z, kind="stable") and np.cumsum(z[order]) in Python: descending with ties in index order
     # (a reversed sort is stable), and the same sequential additions.
     order = sorted(range(n), key=zl.__getitem__, reverse=True)

@@ -141,6 +141,11 @@ def align(text: str, sent: Sentence, annotated: Sequence[tuple[tuple[int, int], 
     return gold, len(annotated) - len(used_a)
 
 
+def _corpus_texts(entries: Sequence) -> list[tuple[str, list[tuple[int, int]]]]:
+    """Each entry's text with the corpus's sentence boundaries, as :meth:`Parser.parse_many` takes them."""
+    return [(e.text, [x.span for x in e.sentences]) for e in entries]
+
+
 def _align_chunk(state: tuple, lo: int, hi: int) -> list[AlignedSentence]:
     entries, parser, normalize, parses = state
     return _aligned(entries[lo:hi], parser, normalize, parses[lo:hi] if parses is not None else None)
@@ -162,7 +167,7 @@ def aligned_sentences(entries: Iterable, parser: Parser | None = None,
 def _aligned(entries: Sequence, parser: Parser, normalize, parses) -> list[AlignedSentence]:
     out = []
     if parses is None:
-        parses = parser.parse_many([(e.text, [s.span for s in e.sentences]) for e in entries])
+        parses = parser.parse_many(_corpus_texts(entries))
     sents = [s for p in parses for s in p.sentences]
     fixed = normalize(sents) if normalize is not None else sents   # one batch: spaCy parses it faster
     at = 0
@@ -309,34 +314,33 @@ def _build_range(data: Sequence[AlignedSentence], lo: int, hi: int, st: BuildSet
             sib = sibling_sources(a.sentence, views, p, {c: children.get(c, frozenset()) for c in later})
             row = first.row_of.get((k, p.id)) if first is not None else None
             b.phrases += 1
+            rule_labels = _rule_labels(gold, a.world) if st.rules else None
+
+            def add_row(ling: Sequence[str], words_lex: PhraseLexicon) -> tuple[int, set[Symbol]]:
+                """One row: the phrase's candidates as these words make them (the phrase's own, or a
+                simulated-unseen copy's), with its rule candidates; its index and the symbols generated."""
+                cands = Generator(wf, a.context, words_lex, view.type, view.span, desc, None, p.parent is None,
+                                  keep=keep, local=local[p.id], siblings=sib).generate()
+                have = {c.symbol for c in cands}
+                out = b.add_phrase(ling, [c.feats for c in cands], [1 if c.symbol in gold else 0 for c in cands],
+                                   len(gold & have), len(gold - have))
+                if rule_labels is not None:
+                    b.add_rules(rules_of(words_lex), rule_labels)
+                return out, have
             if row is not None and local[p.id] == true_local[p.id] and desc == _sources(a.sentence, views, p, a.gold) \
                     and sib == sibling_sources(a.sentence, views, p, {c: a.gold.get(c, frozenset()) for c in later}):
                 b.repeats.append(row)
                 b.unreachable += first.missed[row]
                 b.positives += first.counts[row]
             else:
-                cands = Generator(wf, a.context, plex, view.type, view.span, desc, None, p.parent is None,
-                                  keep=keep, local=local[p.id], siblings=sib).generate()
-                have = {c.symbol for c in cands}
+                b.row_of[k, p.id], have = add_row(view.ling, plex)
                 b.unreachable += len(gold - have)
                 b.positives += len(gold & have)
-                b.row_of[k, p.id] = b.add_phrase(view.ling, [c.feats for c in cands],
-                                                 [1 if c.symbol in gold else 0 for c in cands],
-                                                 len(gold & have), len(gold - have))
-                if st.rules:
-                    b.add_rules(rules_of(plex), _rule_labels(gold, a.world))
             if st.unseen_rate and st.lexicon is not None and rng.random() < st.unseen_rate:
                 variant = _unseen_variant(view, a.sentence, st.lexicon, rng, st.avoid)
                 if variant is not None:
                     vling, vwords = variant
-                    vplex = PhraseLexicon(vwords, st.anchors, st.lexicon, cache, base_cache)
-                    vc = Generator(wf, a.context, vplex, view.type, view.span, desc, None, p.parent is None,
-                                   keep=keep, local=local[p.id], siblings=sib).generate()
-                    vhave = {c.symbol for c in vc}
-                    b.add_phrase(vling, [c.feats for c in vc], [1 if c.symbol in gold else 0 for c in vc],
-                                 len(gold & vhave), len(gold - vhave))
-                    if st.rules:
-                        b.add_rules(rules_of(vplex), _rule_labels(gold, a.world))
+                    add_row(vling, PhraseLexicon(vwords, st.anchors, st.lexicon, cache, base_cache))
     return b
 
 
@@ -410,7 +414,7 @@ def predicted_phrases(g, a: AlignedSentence) -> dict[str, frozenset[Symbol]]:
 
 def _parse_chunk(state: tuple, lo: int, hi: int) -> list:
     parser, entries = state
-    return parser.parse_many([(e.text, [x.span for x in e.sentences]) for e in entries[lo:hi]])
+    return parser.parse_many(_corpus_texts(entries[lo:hi]))
 
 
 def parse_entries(parser: Parser, entries: Sequence, workers: int | None = None) -> list:
