@@ -295,10 +295,23 @@ class Grounder:
         return SentenceResult(sent, phrases[sent.root.id], phrases, probs, best.logp,
                               self.factor_evaluations - evals0, (time.perf_counter() - t0) * 1000 - reparse_ms)
 
+    def ground_below_root(self, sent: Sentence, world: World, ctx: Context, first: bool = False
+                          ) -> dict[str, frozenset[Symbol]]:
+        """The groundings of the phrases under the root, the root itself left unsearched: each of the root's
+        children keeps its own best hypothesis (the root would have picked the best combination with its
+        own candidates). Training's second round needs no more: its examples read only the predicted
+        groundings of a phrase's descendants and of earlier phrases, never a root's, and the root's search
+        is the costliest of a sentence's."""
+        with _fewer_young_collections():
+            _, best, _ = self._ground_sentence(sent, world, ctx, first, (), search_root=False)
+        out = best.groundings()
+        out.pop(sent.root.id, None)
+        return out
+
     def _ground_sentence(self, sent: Sentence, world: World, ctx: Context, first: bool,
-                         extra_sources: Sequence[Source]) -> tuple[Sentence, Hyp, float]:
+                         extra_sources: Sequence[Source], search_root: bool = True) -> tuple[Sentence, Hyp, float]:
         """:meth:`ground_sentence`'s search: the repaired sentence, its root's best hypothesis and the repair's
-        parse time (ms)."""
+        parse time (ms). Without ``search_root``, the root's hypothesis only merges its children's best."""
         # "rigth", "ur", "pls" are read as "right", "your", "please", and the sentence is parsed again with
         # them (same text and spans): the result's phrases are those of the repaired parse. That second
         # parse is parsing: it is added to the sentence's parse_ms and left out of ground_ms.
@@ -311,21 +324,23 @@ class Grounder:
         # there is a second pass, the candidates and logits of every phrase it regenerates from exactly
         # the same inputs (children's groundings, earlier and later sources).
         shared = _Shared(views, {} if two_pass else None)
-        first_pass = self._search(sent, world, ctx, first, extra_sources, None, shared)
+        first_pass = self._search(sent, world, ctx, first, extra_sources, None, shared, search_root)
         if two_pass:
             best = first_pass[sent.root.id][0].groundings()
             local = local_sources(sent, views, best)
-            hyps = self._search(sent, world, ctx, first, extra_sources, local, shared)
+            hyps = self._search(sent, world, ctx, first, extra_sources, local, shared, search_root)
         else:
             hyps = first_pass
         return sent, hyps[sent.root.id][0], reparse_ms
 
     def _search(self, sent: Sentence, world: World, ctx: Context, first: bool, extra_sources: Sequence[Source],
-                local: dict[str, list[Source]] | None, shared: "_Shared | None" = None) -> dict[str, list[Hyp]]:
+                local: dict[str, list[Source]] | None, shared: "_Shared | None" = None,
+                search_root: bool = True) -> dict[str, list[Hyp]]:
         """One bottom-up pass. ``shared`` carries what does not depend on the pass (per phrase: its scores,
         lexicon, admissible set, where its descendants' groundings come from) and, if it has a ``generated``
         dict, the candidates and logits already computed for the same inputs (within one sentence, whose
-        world, context and extra sources are fixed)."""
+        world, context and extra sources are fixed). Without ``search_root``, the root grounds to nothing and
+        its one hypothesis is its children's best combination."""
         if shared is None:
             shared = _Shared(phrase_views(sent, self.lexicon, first, self.backoff), {})
         wf = self.world_features(world)
@@ -343,6 +358,9 @@ class Grounder:
                 info = shared.phrases[pid] = self._phrase_info(sent, views, p, shared)
             view, ranked, lc, plex, adm, plan, later, memo = info
             combos = _child_combos([hyps[c] for c in p.children], beam)
+            if not search_root and p.parent is None:
+                hyps[pid] = [_merged_hyp(combos[0], pid)]
+                continue
             sib = shared.sibling_sources(sent, views, later, hyps)
             loc = (local or {}).get(pid, ())
             static_key = (tuple(loc), tuple(sib)) if generated is not None else None
@@ -739,6 +757,15 @@ def _source_plan(sent: Sentence, views: dict[str, PhraseView], p) -> list[tuple]
         out.append((c.id, d, c.type, v.head_dep, c.span, path, pron, first, {}))
         stack.extend((g, d + 1, f"{g.type}<{path}" if d < 3 else path) for g in sent.children(c))
     return out
+
+
+def _merged_hyp(combo: tuple[float, tuple[Hyp, ...]], pid: str) -> Hyp:
+    """The hypothesis of phrase ``pid`` made of one combination of its children's, itself grounded to nothing."""
+    logp, hs = combo
+    merged: dict[str, frozenset[Symbol]] = {}
+    for h in hs:
+        merged.update(h.ground)
+    return Hyp(logp, tuple(sorted(merged.items())) + ((pid, frozenset()),), sum((h.probs for h in hs), ()))
 
 
 def _child_combos(lists: list[list[Hyp]], k: int) -> list[tuple[float, tuple[Hyp, ...]]]:

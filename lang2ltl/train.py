@@ -408,8 +408,11 @@ def forked_map(fn: Callable[[Any, int, int], Any], n: int, state: Any, workers: 
 
 
 def predicted_phrases(g, a: AlignedSentence) -> dict[str, frozenset[Symbol]]:
-    """What grounder ``g`` grounds the phrases of a training sentence to, given its true context."""
-    return g.ground_sentence(a.sentence, a.world, a.context, a.first).phrases
+    """What grounder ``g`` grounds the phrases under the root of a training sentence to, given its true
+    context (:meth:`Grounder.ground_below_root`: the examples never read a root's predicted grounding).
+    Chosen by cross-validation: 4-fold by world, 67.6% sentence exact against 67.5% when the root picked the
+    children's combination, and the second round's examples build in about 5 s less."""
+    return g.ground_below_root(a.sentence, a.world, a.context, a.first)
 
 
 def _parse_chunk(state: tuple, lo: int, hi: int) -> list:

@@ -681,6 +681,30 @@ def test_a_bin_named_in_an_earlier_description_is_a_context_feature_of_the_same_
     assert not any(f.startswith("c:n") for f in feats["right_bin"])
 
 
+def test_round_two_reads_no_root_prediction_and_grounding_below_the_root_keeps_each_childs_best(parser):
+    """Round 2 predicts with :meth:`Grounder.ground_below_root`, which skips the root's search. That is
+    sound only if no example reads a root's predicted grounding: a junk root grounding changes nothing.
+    Under a root with one child, the child's best is what the full search picks too."""
+    from corpora.format import load_corpus
+    from lang2ltl import train as train_mod
+    data = train_mod.aligned_sentences(load_corpus(None)[:10])
+    anchors = train_mod.learn_anchors(data)
+    g = Grounder(load_model(), mode="hmdcg")
+    below = [g.ground_below_root(a.sentence, a.world, a.context, a.first) for a in data]
+    assert all(a.sentence.root.id not in b for a, b in zip(data, below)) and any(below)
+    junk = [dict(b, **{a.sentence.root.id: frozenset({parse_symbol("cancel", a.world)})}) for a, b in zip(data, below)]
+
+    def built(pred):
+        ex = train_mod.build_examples(data, anchors, None, rules=False, predict=lambda k, a: pred[k], workers=1)
+        return ex.labels, ex.cand_ptr, [ex.cands.names(ex.vocab, i) for i in range(len(ex.cands))]
+    assert built(below) == built(junk)
+    sent = parser.parse("Take the blue cube.").sentences[0]
+    full = g.ground_sentence(sent, WORLD, Context(), True)
+    assert len(sent.children(sent.root)) == 1 and full.root
+    assert g.ground_below_root(sent, WORLD, Context(), True) == {k: v for k, v in full.phrases.items()
+                                                                 if k != sent.root.id}
+
+
 def test_round_two_examples_are_the_same_when_forked_workers_predict_them(monkeypatch):
     """In round 2 each forked worker grounds its own sentences with the first-round model and builds their
     examples: the examples one process builds from the same predictions."""
