@@ -5,8 +5,9 @@
 
 Sections (each prints a table; all are saved to bench/results/grounder.{md,json}):
 
-- accuracy: the shipped model on the test split (per task), dev, the lexical holdout and the held-back
-  phrasings (corpora/phrasings: towers, "do the same", staying put, follow-ups; no model trains on them): sentence
+- accuracy: the shipped model on the test split (per task), dev, the lexical holdout and two held-back
+  sets no model trains on: the phrasings (corpora/phrasings: towers, "do the same", staying put,
+  follow-ups) and the fresh authors (corpora/fresh: round 11's everyday monologues by five new authors): sentence
   exact match (corpus, learned and spaCy segmentation), monologue exact match, final-state match
   (corpus and learned segmentation), per phrase.
 - segmentation: the learned sentence segmenter against spaCy's boundaries (boundary precision, recall,
@@ -93,13 +94,15 @@ def accuracy(entries, grounder) -> None:
                      pct(rep.sentence_accuracy_spacy), pct(rep.monologue_accuracy), pct(rep.final_state_accuracy),
                      pct(rep.final_state_accuracy_segmented), pct(rep.phrase_accuracy),
                      ", ".join(f"{k} {pct(v)}" for k, v in rep.by_task.items())])
-    # phrasings no split lists and no model trains on (corpora/phrasings, on training worlds)
-    held = load_corpus([CORPUS_DIR / "phrasings"])
-    rep = evaluate_entries(grounder, held, outcomes=True, spacy_segmentation=False)
-    res["phrasings"] = {k: v for k, v in rep.to_json().items() if k != "errors"}
-    rows.append(["phrasings (held back)", len(held), rep.sentences, pct(rep.sentence_accuracy), "", "",
-                 pct(rep.monologue_accuracy), pct(rep.final_state_accuracy), "", pct(rep.phrase_accuracy),
-                 ", ".join(f"{k} {pct(v)}" for k, v in rep.by_task.items())])
+    # entries no split lists and no model trains on, on training worlds: the targeted phrasings of round 10
+    # (corpora/phrasings) and the fresh monologues of round 11's new authors (corpora/fresh)
+    for name, label in (("phrasings", "phrasings (held back)"), ("fresh", "fresh authors (held back)")):
+        held = load_corpus([CORPUS_DIR / name])
+        rep = evaluate_entries(grounder, held, outcomes=True, spacy_segmentation=False)
+        res[name] = {k: v for k, v in rep.to_json().items() if k != "errors"}
+        rows.append([label, len(held), rep.sentences, pct(rep.sentence_accuracy), "", "",
+                     pct(rep.monologue_accuracy), pct(rep.final_state_accuracy), "", pct(rep.phrase_accuracy),
+                     ", ".join(f"{k} {pct(v)}" for k, v in rep.by_task.items())])
     table(["split", "monologues", "sentences", "sentence exact", "sentence exact (learned segmentation)",
            "sentence exact (spaCy segmentation)", "monologue exact", "final state",
            "final state (learned segmentation)", "phrase", "by task"], rows)

@@ -61,14 +61,16 @@ def test_splits_are_by_world_and_the_lexical_holdout_never_leaks(corpus):
         assert i not in sp["test"]
 
 
-def test_the_held_back_phrasings_validate_and_no_model_trains_on_them(corpus):
-    """corpora/phrasings holds entries on training worlds that no split lists: the default training set
-    (train and dev) never includes them, they use no held-out word, and they pass the full validator."""
+@pytest.mark.parametrize("folder", ["phrasings", "fresh"])
+def test_the_held_back_sets_validate_and_no_model_trains_on_them(corpus, folder):
+    """corpora/phrasings and corpora/fresh hold entries on training worlds that no split lists: the default
+    training set (train and dev) never includes them, they use no held-out word, and they pass the full
+    validator."""
     from corpora.format import CORPUS_DIR
     from lang2ltl.default_model import training_entries
-    res = subprocess.run(CLI + ["corpus", "validate", "corpora/phrasings"], capture_output=True, text=True)
+    res = subprocess.run(CLI + ["corpus", "validate", f"corpora/{folder}"], capture_output=True, text=True)
     assert res.returncode == 0 and "0 problem(s)" in res.stderr, res.stdout[-2000:] + res.stderr[-500:]
-    held = load_corpus([CORPUS_DIR / "phrasings"])
+    held = load_corpus([CORPUS_DIR / folder])
     assert len(held) >= 100
     ids = {e.id for e in held}
     assert not ids & {e.id for e in corpus} and not ids & {e.id for e in training_entries()}
