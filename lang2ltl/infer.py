@@ -44,8 +44,8 @@ from .groundings import Groundings, PhraseGrounding, SentenceGroundings
 from .lexicon import Lexicon, load_lexicon
 from .model import Model, grouped_row_sums, log_sigmoid
 from .parse import Parse, Parser, Sentence
+from .symbols import COMPOSITE_KINDS, MARKER_KINDS, Symbol
 from .symbols import INSTRUCTION_KINDS as GOAL_KINDS
-from .symbols import MARKER_KINDS, Symbol
 from .world import World
 
 MODES = ("dcg", "hdcg", "mdcg", "hmdcg")
@@ -153,9 +153,6 @@ def _assignment_logp(zl: list[float], lc: list[float] | None, chosen: frozenset[
     return _all_false_logp(zl) + sum(zl[i] for i in sorted(chosen, key=zl.__getitem__, reverse=True)) + prior
 
 
-_COMPOSITE_KINDS = frozenset({"sequence", "never", "whenever", "repeat", "until"})
-
-
 def _nested_pairs(cands: Sequence[Candidate]) -> list[tuple[int, int]]:
     """(i, j) for every candidate i whose symbol occurs strictly inside candidate j's (instructions only)."""
     at = {c.symbol: i for i, c in enumerate(cands) if c.symbol.kind in GOAL_KINDS}
@@ -163,7 +160,7 @@ def _nested_pairs(cands: Sequence[Candidate]) -> list[tuple[int, int]]:
         return []
     out = []
     for j, c in enumerate(cands):
-        if c.symbol.kind not in _COMPOSITE_KINDS:   # only these hold an instruction inside
+        if c.symbol.kind not in COMPOSITE_KINDS:   # only these hold an instruction inside
             continue
         walk = c.symbol.walk()
         next(walk)
@@ -353,14 +350,14 @@ class Grounder:
         rank_of = self._sym_rank()[0]
         for p in sent.bottom_up():
             pid = p.id
+            if not search_root and p.parent is None:
+                hyps[pid] = [_merged_hyp(_child_combos([hyps[c] for c in p.children], 1)[0], pid)]
+                continue
             info = shared.phrases.get(pid)
             if info is None:
                 info = shared.phrases[pid] = self._phrase_info(sent, views, p, shared)
             view, ranked, lc, plex, adm, plan, later, memo = info
             combos = _child_combos([hyps[c] for c in p.children], beam)
-            if not search_root and p.parent is None:
-                hyps[pid] = [_merged_hyp(combos[0], pid)]
-                continue
             sib = shared.sibling_sources(sent, views, later, hyps)
             loc = (local or {}).get(pid, ())
             static_key = (tuple(loc), tuple(sib)) if generated is not None else None

@@ -166,9 +166,10 @@ _KIND_LIST = [
 
 KINDS: dict[str, KindSpec] = {k.name: k for k in _KIND_LIST}
 
+#: Instructions made of instructions: each holds one (or two, ``sequence``) inside.
+COMPOSITE_KINDS = frozenset({"sequence", "never", "whenever", "repeat", "until"})
 #: Kinds that may stand at a sentence root as instructions (what the compiler reads).
-INSTRUCTION_KINDS = frozenset(k.name for k in _KIND_LIST if k.group == ACTION) | {
-    "sequence", "never", "whenever", "repeat", "until"}
+INSTRUCTION_KINDS = frozenset(k.name for k in _KIND_LIST if k.group == ACTION) | COMPOSITE_KINDS
 MARKER_KINDS = frozenset({"then", "before", "first", "finally"})
 DISCOURSE_KINDS = frozenset({"cancel", "correct"})
 ROOT_KINDS = INSTRUCTION_KINDS | MARKER_KINDS | DISCOURSE_KINDS
