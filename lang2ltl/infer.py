@@ -366,7 +366,14 @@ class Grounder:
             keep = memo if generated is not None or len(combos) > 1 else None
             scored: list[tuple[float, int, frozenset[Symbol], tuple]] = []
             merges = []
+            # Only the root's best hypothesis is read, a phrase's ``beam`` best otherwise; a combination's
+            # hypotheses score at most its own log-probability (the phrase's is at most 0) and lose ties to
+            # earlier combinations', so once that falls to the needed best so far, no later combination
+            # (they come best first) can change the result.
+            need = 1 if is_root else beam
             for ci, (combo_logp, combo) in enumerate(combos):
+                if len(scored) >= need and combo_logp <= sorted(x[0] for x in scored)[-need]:
+                    break
                 merged = {}
                 for h in combo:
                     merged.update(h.ground)

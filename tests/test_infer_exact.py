@@ -3,7 +3,8 @@
 ``ReferenceGrounder`` below is the search as it was written before the speed-ups: a new candidate generation
 and a numpy scoring for every child combination, sources rebuilt by :func:`infer._sources`, a hypothesis for
 every assignment. The grounder must agree with it bit for bit (groundings, per-symbol probabilities,
-log-probabilities, factor evaluations) on corpus monologues, with each of its ways of summing logits.
+log-probabilities) on corpus monologues, with each of its ways of summing logits, and needs no more factor
+evaluations: it stops a phrase's search at the child combinations that can no longer change its result.
 """
 import math
 
@@ -89,12 +90,12 @@ class ReferenceGrounder(Grounder):
         return hyps
 
 
-def _dump(results):
-    """Everything a result says, floats by their exact representation."""
+def _dump(results, evaluations: bool = True):
+    """Everything a result says, floats by their exact representation (and, unless told not to, its work)."""
     return [(r.sentence.index, sorted(map(str, r.root)),
              sorted((pid, sorted(map(str, syms))) for pid, syms in r.phrases.items()),
              sorted((pid, sorted((str(s), repr(x)) for s, x in pp.items())) for pid, pp in r.probs.items()),
-             repr(r.logp), r.factor_evaluations) for r in results]
+             repr(r.logp)) + ((r.factor_evaluations,) if evaluations else ()) for r in results]
 
 
 @pytest.fixture(scope="module")
@@ -119,10 +120,13 @@ def monologues():
 def test_search_matches_the_straightforward_search(monologues, mode):
     model = load_model()
     fast, ref = Grounder(model, 3, mode), ReferenceGrounder(model, 3, mode)
+    fewer = 0
     for world, parse in monologues:
-        got = _dump(fast.ground(parse, world)[1])
-        want = _dump(ref.ground(parse, world)[1])
-        assert got == want
+        got, want = fast.ground(parse, world)[1], ref.ground(parse, world)[1]
+        assert _dump(got, False) == _dump(want, False)
+        assert all(a.factor_evaluations <= b.factor_evaluations for a, b in zip(got, want))
+        fewer += sum(a.factor_evaluations < b.factor_evaluations for a, b in zip(got, want))
+    assert fewer > 0   # the bound does cut searches short
 
 
 @pytest.mark.parametrize("sum_mode", ["numpy", "direct"])
