@@ -1045,6 +1045,11 @@ class Generator:
         arms = [s for s in self.of_group(ARM)][:2]
         made: list[Candidate] = []
         wf = self.wf
+        #: Instructions composed from what the phrases were grounded to, not from another reading: an
+        #: alternative reading of the same instruction adds no evidence ("put the green one on the left in the
+        #: left bin, and the green one on the right in the right bin" re-reads the first green cube as the
+        #: second, disagreeing with "on the left", while the second conjunct names it directly).
+        direct: set[Symbol] = set()
         for kind in _ACTIONS:
             if self.adm is not None and not self.adm.allows_kind(kind):
                 continue
@@ -1061,6 +1066,11 @@ class Generator:
                     if r is not None and isinstance(r.symbol.get("ref"), Symbol) and r.symbol["ref"] == o.symbol:
                         continue
                     sym = wf.action(kind, o.symbol, r.symbol if r else None, a.symbol.get("arm") if a else None)
+                    if o.alt or (r is not None and r.alt):
+                        if sym in direct:
+                            continue
+                    else:
+                        direct.add(sym)
                     made.append(self.add(sym, self.action_features(kind, o, r, a, objs, regs, arms),
                                          {k: v for k, v in (("object", o), ("region", r), ("arm", a)) if v}))
         return made
@@ -1407,6 +1417,7 @@ class Generator:
             base = sorted(set(self._inner_feats(x)) | set(self._inner_feats(y)))
             self.add(self.wf.symbol("sequence", (("first", x), ("then", y))), base + feats)
         self._split_sequences(ranked)
+        self._towers()
         # triggers and states for subordinate clauses
         for s in self.desc:
             if s.symbol.group in (OBJECT, SET) and s.symbol.kind not in ("table",) and s.depth <= 2:
@@ -1443,6 +1454,44 @@ class Generator:
                 if x.symbol.get("region") is not None and x.symbol.get("region") == y.symbol.get("region"):
                     feats.append("seq:split_same_reg")
                 self.add(self.wf.symbol("sequence", (("first", x.symbol), ("then", y.symbol))), feats)
+
+    def _towers(self) -> None:
+        """"Build a tower: blue at the bottom, then green, then red on top": cubes named one after another,
+        with where each goes in the pile ("at the bottom", read as on the table, "on top"), are one
+        sequence of placements, each cube on the one before, the bottom one on the table. The cube said to
+        be at the bottom goes first and the one said to be on top last; the others keep the order said."""
+        cubes: list[Source] = []
+        for s in sorted(self._movable, key=lambda x: x.span[0]):
+            if s.symbol.kind == "object" and not s.pronoun and s.depth <= 6 and \
+                    all(c.symbol != s.symbol for c in cubes):
+                cubes.append(s)
+        if not 2 <= len(cubes) <= 4:
+            return
+        cues: list[str | None] = []
+        for k, c in enumerate(cubes):
+            end = cubes[k + 1].span[0] if k + 1 < len(cubes) else self.span[1] + 1
+            said = [x.symbol for x in self.desc if c.span[0] < x.span[0] < end]
+            if any(x.kind == "bottom" or (x.kind == "on" and x["ref"].kind == TABLE) for x in said):
+                cues.append("bottom")
+            elif any(x.kind == "top" or (x.kind == "on" and k > 0 and x["ref"] == cubes[k - 1].symbol)
+                     for x in said):
+                cues.append("top")
+            else:
+                cues.append(None)
+        if cues.count("bottom") > 1 or cues.count("top") > 1 or not any(cues):
+            return
+        order = ([c for c, q in zip(cubes, cues) if q == "bottom"] + [c for c, q in zip(cubes, cues) if q is None]
+                 + [c for c, q in zip(cubes, cues) if q == "top"])
+        wf = self.wf
+        steps = [wf.action("place", order[0].symbol, wf.region("on", TABLE), None)]
+        steps += [wf.action("place", c.symbol, wf.region("on", below.symbol.id), None)
+                  for below, c in zip(order, order[1:])]
+        chain = steps[-1]
+        for step in reversed(steps[:-1]):
+            chain = wf.symbol("sequence", (("first", step), ("then", chain)))
+        feats = [f"tower:n{min(len(order), 3)}", *(f"tower:{q}" for q in sorted(set(filter(None, cues))))]
+        feats.append("tower:said_order" if order == cubes else "tower:reordered")
+        self.add(chain, feats)
 
     def _inner_feats(self, sym: Symbol) -> list[str]:
         """The composition evidence of an action candidate (its act:* features), if it was composed here."""

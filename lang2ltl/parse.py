@@ -396,6 +396,35 @@ def _owns(tok, child) -> bool:
     return False
 
 
+#: Side words spaCy's small model reads as a verb or a head when they open a bare noun ("red ones left
+#: bin", "grab it w ur left hand": "left" the past of "leave", with "bin" its object).
+_SIDE_WORDS = frozenset({"left", "right"})
+#: Dependencies of that noun on the side word in such misparses.
+_SIDE_NOUN_DEPS = frozenset({"dobj", "oprd", "npadvmod", "attr", "appos", "compound", "nmod"})
+
+
+def _repair_side_heads(doc) -> None:
+    """Re-attach a side word that heads the bare noun right after it as that noun's modifier, in place:
+    the noun takes the side word's place in the tree (its head, label and other dependents). A noun with a
+    determiner or possessor of its own ("left the cube on the table") is a real object and stays."""
+    for tok in doc:
+        if tok.lower_ not in _SIDE_WORDS or tok.i + 1 >= len(doc):
+            continue
+        noun = doc[tok.i + 1]
+        if noun.head.i != tok.i or noun.pos_ not in ("NOUN", "PROPN") or noun.dep_ not in _SIDE_NOUN_DEPS:
+            continue
+        if any(c.dep_ in ("det", "poss") for c in noun.children):
+            continue
+        head_i, dep = tok.head.i, tok.dep_
+        for c in list(tok.children):
+            if c.i != noun.i:
+                c.head = noun
+        noun.head = noun if head_i == tok.i else doc[head_i]
+        noun.dep_ = dep
+        tok.head = noun
+        tok.dep_, tok.pos_, tok.tag_, tok.lemma_ = "amod", "ADJ", "JJ", tok.lower_
+
+
 def _convert(index: int, text: str | None, start: int, end: int, doc, parse_ms: float,
              offsets: tuple[list[int], list[int], str] | None = None) -> Sentence:
     """The phrase tree of one parsed sentence. ``offsets`` (for :meth:`Parser.reparse`) maps the parsed
@@ -410,6 +439,7 @@ def _convert(index: int, text: str | None, start: int, end: int, doc, parse_ms: 
 
         def span(t) -> tuple[int, int]:
             return starts[min(t.idx, len(starts) - 1)], ends[t.idx + len(t.text)]
+    _repair_side_heads(doc)
     tokens = tuple(Token(t.i, t.text, t.lemma_.lower() if t.lemma_ else t.lower_, t.pos_, t.tag_, t.dep_,
                          t.head.i, *span(t)) for t in doc)
     roots = [t for t in doc if t.head.i == t.i and not t.is_space]

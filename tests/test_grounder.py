@@ -502,13 +502,14 @@ def test_spelling_repairs_only_unknown_words():
 
 
 def test_shorthand_is_written_out_and_parsed_again_with_the_original_spans(parser):
-    """spaCy reads "on ur left" with "left" as a verb; written out ("on your left") the relation is a
-    noun phrase under its preposition again, while every token and phrase keeps the typed offsets."""
+    """spaCy reads "on ur left pls" with "left" as a verb over "pls" (or, repaired, as the modifier of a noun
+    "pls"); written out ("on your left please") the relation is a noun phrase under its preposition again,
+    while every token and phrase keeps the typed offsets."""
     from lang2ltl.spelling import Speller
     text = "Pick up the red one. stack the 2 on ur left pls"
     sent = parser.parse(text).sentences[1]
     left = next(t for t in sent.tokens if t.text == "left")
-    assert left.pos == "VERB"                      # the misparse the repair is for
+    assert left.dep != "pobj"                      # the misparse the repair is for
     fixed = Speller({}, None, parser).fix(sent)
     words = {text[t.start:t.end]: t for t in fixed.tokens}
     assert words["ur"].text == "your" and words["pls"].text == "please"
@@ -921,6 +922,36 @@ def test_a_region_on_the_cube_being_moved_is_also_read_as_its_same_coloured_twin
     plain = {str(c.symbol) for c in _gen("VP", [_src("b1", "NP", (4, 15)), _src("on(r2)", "PP", (16, 30))],
                                          is_root=True)}
     assert "place(object=b1, region=on(r2))" in plain and "place(object=b1, region=on(r1))" not in plain
+
+
+def test_an_instruction_said_directly_takes_no_evidence_from_another_reading_of_it():
+    """"Put the red one on the left in the left bin and put the other red one in the right bin": the
+    relation under the verb makes the first red cube re-readable as its twin (``act:o_alt``), which the
+    second conjunct names directly; the direct instruction keeps only its own derivation's evidence, while
+    an instruction reached only by re-reading keeps the alternative's."""
+    desc = [_src("r2", "NP", (4, 15)), _src("left", "PP", (16, 27)), _src("in(left_bin)", "PP", (28, 43)),
+            _src("r1", "NP", (52, 71), 2), _src("in(right_bin)", "PP", (72, 88), 2)]
+    by = {str(c.symbol): c for c in _gen("VP", desc, is_root=True)}
+    direct = by["place(object=r1, region=in(right_bin))"].feats
+    assert "act:o_alt" not in direct and "act:o_d2" in direct
+    only_alt = {str(c.symbol): c for c in _gen("VP", desc[:3], is_root=True)}
+    assert "act:o_alt" in only_alt["place(object=r1, region=in(left_bin))"].feats
+
+
+def test_a_tower_said_bottom_to_top_is_a_sequence_of_placements_each_on_the_one_before():
+    """"Build a tower: blue at the bottom, then red on top" (and the same said top first): the cube at the
+    bottom goes on the table first, the one on top on it; cubes named with no place in the pile make none."""
+    seq = "sequence(first=place(object=b1, region=on(table)), then=place(object=r1, region=on(b1)))"
+    up = [_src("b1", "ADJP", (5, 9), 2), _src("on(table)", "PP", (10, 23), 3), _src("r1", "ADJP", (25, 28), 2),
+          _src("top", "PP", (29, 35), 3)]
+    by = {str(c.symbol): c for c in _gen("VP", up, is_root=True)}
+    assert {"tower:n2", "tower:bottom", "tower:top", "tower:said_order"} <= by[seq].feats
+    down = [_src("r1", "NP", (0, 3)), _src("top", "PP", (4, 10), 2), _src("b1", "NP", (12, 16)),
+            _src("on(table)", "PP", (17, 30), 2)]
+    by = {str(c.symbol): c for c in _gen("VP", down, is_root=True)}
+    assert "tower:reordered" in by[seq].feats
+    plain = _gen("VP", [_src("r1", "NP", (0, 3)), _src("b1", "NP", (12, 16))], is_root=True)
+    assert not any(f.startswith("tower:") for c in plain for f in c.feats)
 
 
 def test_an_unlearned_word_backs_off_to_the_nearest_learned_lemma(parser):

@@ -126,3 +126,29 @@ def test_a_preposition_whose_object_spacy_made_a_modifier_heads_a_pp(parser):
     assert parser.parse("Drop it in the right bin.").sentences[0].bracketed() == \
         "[VP Drop [NP it] [PP in [NP the right bin]] .]"
 
+
+
+@pytest.mark.parametrize("text, side, noun", [
+    ("red ones left bin", "left", "bin"),                       # "left" the verb, "bin" its object
+    ("green, left bin.", "left", "bin"),                        # "left" an adjective heading "bin"
+    ("grab the yelow with ur left hnad", "left", "hnad"),
+])
+def test_a_side_word_heading_the_bare_noun_after_it_is_that_nouns_modifier(parser, text, side, noun):
+    """spaCy's small model reads "left" before a bare noun as the past of "leave" (or as the noun's head):
+    the noun heads the phrase, "left" is one of its words, tagged and lemmatized as the adjective."""
+    sent = parser.parse(text).sentences[0]
+    _check_tree(sent)
+    at = next(t.i for t in sent.tokens if t.text == noun)
+    phrase = next(p for p in sent.phrases if p.head == at)
+    words = [sent.tokens[i] for i in phrase.words]
+    assert phrase.type == "NP" and side in [t.text for t in words]
+    tok = next(t for t in words if t.text == side)
+    assert (tok.pos, tok.lemma, tok.dep) == ("ADJ", side, "amod")
+
+
+def test_a_side_verb_with_a_determined_object_is_left_alone(parser):
+    """"I left the cube on the table": the object has its own determiner, so "left" is a real verb."""
+    sent = parser.parse("I left the cube on the table.").sentences[0]
+    left = next(t for t in sent.tokens if t.text == "left")
+    assert left.pos == "VERB" and left.lemma == "leave"
+    assert sent.phrases[0].head == left.i
