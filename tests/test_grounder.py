@@ -422,7 +422,7 @@ def test_shipped_model_clears_the_regression_floor(grounder):
     from corpora.format import load_corpus
     test = [e for e in load_corpus() if e.id in set(load_splits()["test"])]
     rep = evaluate_entries(grounder, test, outcomes=False, spacy_segmentation=False)
-    assert rep.sentence_accuracy >= 0.60  # the shipped model gets 76%; retraining noise is about 2 points
+    assert rep.sentence_accuracy >= 0.60  # the shipped model gets 75%; retraining noise is about 2 points
     zero = Grounder(load_model().zeroed(), beam=grounder.beam, mode=grounder.mode)
     rep0 = evaluate_entries(zero, test[:15], outcomes=False, spacy_segmentation=False)
     assert rep0.sentence_accuracy < rep.sentence_accuracy - 0.2
