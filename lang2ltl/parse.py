@@ -396,24 +396,22 @@ def _owns(tok, child) -> bool:
     return False
 
 
-#: Side words spaCy's small model reads as a verb or a head when they open a bare noun ("red ones left
-#: bin", "grab it w ur left hand": "left" the past of "leave", with "bin" its object).
+#: Side words spaCy's small model reads as a verb or a head when a noun follows them ("red ones left bin",
+#: "grab it w ur left hand": "left" the past of "leave", with "bin" its object).
 _SIDE_WORDS = frozenset({"left", "right"})
 #: Dependencies of that noun on the side word in such misparses.
 _SIDE_NOUN_DEPS = frozenset({"dobj", "oprd", "npadvmod", "attr", "appos", "compound", "nmod"})
 
 
 def _repair_side_heads(doc) -> None:
-    """Re-attach a side word that heads the bare noun right after it as that noun's modifier, in place:
-    the noun takes the side word's place in the tree (its head, label and other dependents). A noun with a
-    determiner or possessor of its own ("left the cube on the table") is a real object and stays."""
+    """Re-attach a side word that heads the noun right after it as that noun's modifier, in place: the
+    noun takes the side word's place in the tree (its head, label and other dependents). A real "left" with
+    an object has the object's determiner in between ("I left the cube on the table") and stays."""
     for tok in doc:
         if tok.lower_ not in _SIDE_WORDS or tok.i + 1 >= len(doc):
             continue
         noun = doc[tok.i + 1]
         if noun.head.i != tok.i or noun.pos_ not in ("NOUN", "PROPN") or noun.dep_ not in _SIDE_NOUN_DEPS:
-            continue
-        if any(c.dep_ in ("det", "poss") for c in noun.children):
             continue
         head_i, dep = tok.head.i, tok.dep_
         for c in list(tok.children):

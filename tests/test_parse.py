@@ -146,8 +146,8 @@ def test_a_side_word_heading_the_bare_noun_after_it_is_that_nouns_modifier(parse
     assert (tok.pos, tok.lemma, tok.dep) == ("ADJ", side, "amod")
 
 
-def test_a_side_verb_with_a_determined_object_is_left_alone(parser):
-    """"I left the cube on the table": the object has its own determiner, so "left" is a real verb."""
+def test_a_side_verb_with_a_determiner_before_its_object_is_left_alone(parser):
+    """"I left the cube on the table": a determiner comes between "left" and its object, a real verb."""
     sent = parser.parse("I left the cube on the table.").sentences[0]
     left = next(t for t in sent.tokens if t.text == "left")
     assert left.pos == "VERB" and left.lemma == "leave"
