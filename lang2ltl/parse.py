@@ -423,6 +423,37 @@ def _repair_side_heads(doc) -> None:
         tok.dep_, tok.pos_, tok.tag_, tok.lemma_ = "amod", "ADJ", "JJ", tok.lower_
 
 
+#: Courtesy words spaCy's small model makes the head of the noun phrase said before them ("into the
+#: left bin please", "red on yellow please": "please" the object, the bin or colour its modifier).
+_COURTESY_WORDS = frozenset({"please", "pls", "plz"})
+_COURTESY_HEADED = frozenset({"NOUN", "PROPN", "ADJ", "NUM"})
+
+
+def _repair_courtesy_heads(doc) -> None:
+    """Re-attach a courtesy word that heads words before it: the nearest of them that is a noun, adjective
+    or number takes its place in the tree (its head, label and other dependents), and the courtesy word
+    becomes an interjection of the whole sentence, as spaCy reads "..., please", so the noun phrase spans
+    only what it names."""
+    for tok in doc:
+        if tok.lower_ not in _COURTESY_WORDS:
+            continue
+        heads = [c for c in tok.children if c.i < tok.i and c.pos_ in _COURTESY_HEADED]
+        if not heads:
+            continue
+        new = heads[-1]
+        head_i, dep = tok.head.i, tok.dep_
+        for c in list(tok.children):
+            if c.i != new.i:
+                c.head = new
+        new.head = new if head_i == tok.i else doc[head_i]
+        new.dep_ = dep
+        root = new
+        while root.head.i != root.i:
+            root = root.head
+        tok.head = root
+        tok.dep_, tok.pos_, tok.tag_ = "intj", "INTJ", "UH"
+
+
 def _convert(index: int, text: str | None, start: int, end: int, doc, parse_ms: float,
              offsets: tuple[list[int], list[int], str] | None = None) -> Sentence:
     """The phrase tree of one parsed sentence. ``offsets`` (for :meth:`Parser.reparse`) maps the parsed
@@ -437,6 +468,7 @@ def _convert(index: int, text: str | None, start: int, end: int, doc, parse_ms: 
 
         def span(t) -> tuple[int, int]:
             return starts[min(t.idx, len(starts) - 1)], ends[t.idx + len(t.text)]
+    _repair_courtesy_heads(doc)
     _repair_side_heads(doc)
     tokens = tuple(Token(t.i, t.text, t.lemma_.lower() if t.lemma_ else t.lower_, t.pos_, t.tag_, t.dep_,
                          t.head.i, *span(t)) for t in doc)

@@ -152,3 +152,23 @@ def test_a_side_verb_with_a_determiner_before_its_object_is_left_alone(parser):
     left = next(t for t in sent.tokens if t.text == "left")
     assert left.pos == "VERB" and left.lemma == "leave"
     assert sent.phrases[0].head == left.i
+
+
+@pytest.mark.parametrize("text, noun", [
+    ("red on yellow please", "yellow"),                       # "please" the preposition's object
+    ("Red blocks into the left bin please.", "bin"),
+    ("red to right bin pls", "bin"),
+])
+def test_a_courtesy_word_heading_the_noun_phrase_before_it_becomes_the_sentences_interjection(parser, text, noun):
+    """spaCy's small model makes a final "please" the head of the noun phrase before it, so the preposition's
+    object is "please"; the noun takes its place, and "please" is an interjection of the whole sentence."""
+    sent = parser.parse(text).sentences[0]
+    _check_tree(sent)
+    at = next(t.i for t in sent.tokens if t.text == noun)
+    pp = next(p for p in sent.phrases if p.type == "PP")
+    kids = sent.children(pp)
+    assert [sent.tokens[k.head].text for k in kids] == [noun]
+    intj = next(p for p in sent.phrases if p.type == "INTJ")
+    assert intj.parent == sent.root.id and at not in intj.tokens
+    assert parser.parse("Pick up the red block, please.").sentences[0].bracketed() == \
+        "[VP Pick [PRT up] [NP the red block] , [INTJ please] .]"
