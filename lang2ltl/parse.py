@@ -403,6 +403,17 @@ _SIDE_WORDS = frozenset({"left", "right"})
 _SIDE_NOUN_DEPS = frozenset({"dobj", "oprd", "npadvmod", "attr", "appos", "compound", "nmod"})
 
 
+def _promote(doc, tok, new) -> None:
+    """Give ``new`` (a dependent of ``tok``) ``tok``'s place in the tree: its head (or the root), its label
+    and its other dependents. The caller re-attaches ``tok`` itself."""
+    head_i, dep = tok.head.i, tok.dep_
+    for c in list(tok.children):
+        if c.i != new.i:
+            c.head = new
+    new.head = new if head_i == tok.i else doc[head_i]
+    new.dep_ = dep
+
+
 def _repair_side_heads(doc) -> None:
     """Re-attach a side word that heads the noun right after it as that noun's modifier, in place: the
     noun takes the side word's place in the tree (its head, label and other dependents). A real "left" with
@@ -413,12 +424,7 @@ def _repair_side_heads(doc) -> None:
         noun = doc[tok.i + 1]
         if noun.head.i != tok.i or noun.pos_ not in ("NOUN", "PROPN") or noun.dep_ not in _SIDE_NOUN_DEPS:
             continue
-        head_i, dep = tok.head.i, tok.dep_
-        for c in list(tok.children):
-            if c.i != noun.i:
-                c.head = noun
-        noun.head = noun if head_i == tok.i else doc[head_i]
-        noun.dep_ = dep
+        _promote(doc, tok, noun)
         tok.head = noun
         tok.dep_, tok.pos_, tok.tag_, tok.lemma_ = "amod", "ADJ", "JJ", tok.lower_
 
@@ -441,12 +447,7 @@ def _repair_courtesy_heads(doc) -> None:
         if not heads:
             continue
         new = heads[-1]
-        head_i, dep = tok.head.i, tok.dep_
-        for c in list(tok.children):
-            if c.i != new.i:
-                c.head = new
-        new.head = new if head_i == tok.i else doc[head_i]
-        new.dep_ = dep
+        _promote(doc, tok, new)
         root = new
         while root.head.i != root.i:
             root = root.head
