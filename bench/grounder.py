@@ -1,7 +1,7 @@
 """Benchmark of the grounder: accuracy, learned-vs-rules evidence, speed and scaling (outside CI).
 
-    .venv/bin/python bench/grounder.py                 # everything (about 30-40 minutes)
-    .venv/bin/python bench/grounder.py --only accuracy,speed      # sections: accuracy segmentation learned nonce speed scaling training
+    .venv/bin/python bench/grounder.py                 # everything (about 40-50 minutes)
+    .venv/bin/python bench/grounder.py --only accuracy,speed      # sections: accuracy segmentation learned nonce speed scaling training cv
 
 Sections (each prints a table; all are saved to bench/results/grounder.{md,json}):
 
@@ -22,6 +22,10 @@ Sections (each prints a table; all are saved to bench/results/grounder.{md,json}
   groundings a distractor could change are left out: labels over all cubes, and a cube described
   without its colour ("the other one", "the one beside it"), which a distractor fits as well.
 - training: time to train on the whole corpus.
+- cv: 4-fold cross-validation by world over the whole corpus (a world's fold is crc32(world id) % 4, so
+  every world is held out once whatever the corpus order); sentence and monologue exact match per fold
+  and pooled. Training orders some candidates by string hash: run with PYTHONHASHSEED=0, as `make model`
+  does, to reproduce the saved figures exactly.
 """
 from __future__ import annotations
 
@@ -32,6 +36,7 @@ import re
 import statistics
 import sys
 import time
+import zlib
 from dataclasses import replace
 from pathlib import Path
 
@@ -443,9 +448,35 @@ def training_time(entries) -> None:
     OUT["training"] = {"seconds": secs, **{k: model.meta[k] for k in ("sentences", "examples", "timings_ms")}}
 
 
+def cross_validation(entries, folds: int = 4) -> None:
+    """Every world held out once: a fairer estimate than one 250-sentence test split."""
+    section(f"Cross-validation by world ({folds} folds, whole corpus)")
+
+    def fold(e: Entry) -> int:
+        return zlib.crc32(e.world_id.encode()) % folds
+    rows, per = [], []
+    for k in range(folds):
+        held = [e for e in entries if fold(e) == k]
+        t0 = time.perf_counter()
+        model = train([e for e in entries if fold(e) != k])
+        secs = time.perf_counter() - t0
+        rep = evaluate_entries(Grounder(model), held, outcomes=False, spacy_segmentation=False)
+        per.append((rep.sentences, rep.sentence_accuracy, len(held), rep.monologue_accuracy))
+        rows.append([k, len(held), rep.sentences, pct(rep.sentence_accuracy), pct(rep.monologue_accuracy),
+                     f"{secs:.0f}"])
+    n, m = sum(x[0] for x in per), sum(x[2] for x in per)
+    sentence = sum(x[0] * x[1] for x in per) / max(1, n)
+    monologue = sum(x[2] * x[3] for x in per) / max(1, m)
+    rows.append(["all", m, n, pct(sentence), pct(monologue), ""])
+    table(["fold", "monologues", "sentences", "sentence exact", "monologue exact", "training s"], rows)
+    OUT["cv"] = {"folds": folds, "sentence_accuracy": sentence, "monologue_accuracy": monologue,
+                 "per_fold": [{"sentences": a, "sentence_accuracy": b, "monologues": c, "monologue_accuracy": d}
+                              for a, b, c, d in per]}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--only", default="accuracy,segmentation,learned,nonce,speed,scaling,training")
+    ap.add_argument("--only", default="accuracy,segmentation,learned,nonce,speed,scaling,training,cv")
     ap.add_argument("--quick", action="store_true", help="three ablations only")
     ap.add_argument("--out", default=str(ROOT / "bench" / "results"))
     ap.add_argument("--merge", action="store_true",
@@ -459,7 +490,7 @@ def main(argv=None) -> int:
              "segmentation": lambda: segmentation(entries),
              "learned": lambda: learned(entries, args.quick), "nonce": lambda: nonce(entries),
              "speed": lambda: speed(entries), "scaling": lambda: scaling(entries),
-             "training": lambda: training_time(entries)}
+             "training": lambda: training_time(entries), "cv": lambda: cross_validation(entries)}
     unknown = [p for p in parts if p not in steps]
     if unknown:
         print(f"grounder bench: error: unknown section(s) {', '.join(unknown)}", file=sys.stderr)
