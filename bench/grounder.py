@@ -48,7 +48,7 @@ from corpora.format import CORPUS_DIR, Entry, PhraseAnnotation, SentenceAnnotati
 from corpora.splits import load_splits, training_ids  # noqa: E402
 from corpora.validate import check_relations  # noqa: E402
 from lang2ltl.default_model import load_model  # noqa: E402
-from lang2ltl.evaluate import evaluate_entries  # noqa: E402
+from lang2ltl.evaluate import evaluate_entries, fold_evaluation  # noqa: E402
 from lang2ltl.infer import DEFAULT_BEAM, Grounder  # noqa: E402
 from lang2ltl.io import atomic_write_json, atomic_write_text  # noqa: E402
 from lang2ltl.parse import Parse, Parser, Phrase, Sentence, Token, load_pipeline  # noqa: E402
@@ -451,27 +451,14 @@ def training_time(entries) -> None:
 def cross_validation(entries, folds: int = 4) -> None:
     """Every world held out once: a fairer estimate than one 250-sentence test split."""
     section(f"Cross-validation by world ({folds} folds, whole corpus)")
-
-    def fold(e: Entry) -> int:
-        return zlib.crc32(e.world_id.encode()) % folds
-    rows, per = [], []
-    for k in range(folds):
-        held = [e for e in entries if fold(e) == k]
-        t0 = time.perf_counter()
-        model = train([e for e in entries if fold(e) != k])
-        secs = time.perf_counter() - t0
-        rep = evaluate_entries(Grounder(model), held, outcomes=False, spacy_segmentation=False)
-        per.append((rep.sentences, rep.sentence_accuracy, len(held), rep.monologue_accuracy))
-        rows.append([k, len(held), rep.sentences, pct(rep.sentence_accuracy), pct(rep.monologue_accuracy),
-                     f"{secs:.0f}"])
-    n, m = sum(x[0] for x in per), sum(x[2] for x in per)
-    sentence = sum(x[0] * x[1] for x in per) / max(1, n)
-    monologue = sum(x[2] * x[3] for x in per) / max(1, m)
-    rows.append(["all", m, n, pct(sentence), pct(monologue), ""])
+    res = fold_evaluation(entries, folds, fold_of=lambda world_id: zlib.crc32(world_id.encode()) % folds)
+    rows = [[f["fold"], f["test"], f["sentences"], pct(f["sentence_accuracy"]), pct(f["monologue_accuracy"]),
+             f"{f['train_s']:.0f}"] for f in res["folds"]]
+    rows.append(["all", sum(f["test"] for f in res["folds"]), sum(f["sentences"] for f in res["folds"]),
+                 pct(res["pooled_sentence_accuracy"]), pct(res["pooled_monologue_accuracy"]), ""])
     table(["fold", "monologues", "sentences", "sentence exact", "monologue exact", "training s"], rows)
-    OUT["cv"] = {"folds": folds, "sentence_accuracy": sentence, "monologue_accuracy": monologue,
-                 "per_fold": [{"sentences": a, "sentence_accuracy": b, "monologues": c, "monologue_accuracy": d}
-                              for a, b, c, d in per]}
+    OUT["cv"] = {"folds": folds, "sentence_accuracy": res["pooled_sentence_accuracy"],
+                 "monologue_accuracy": res["pooled_monologue_accuracy"], "per_fold": res["folds"]}
 
 
 def main(argv=None) -> int:

@@ -17,6 +17,7 @@
 from __future__ import annotations
 
 import statistics
+import time
 from collections import defaultdict
 from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
@@ -188,24 +189,33 @@ def self_segmented(grounder: Grounder, parser: Parser, entry, world, counted: Se
 
 
 def fold_evaluation(entries: Sequence, folds: int, beam: int | None = None, mode: str = "hmdcg",
-                    outcomes: bool = False) -> dict[str, Any]:
-    """K-fold cross-validation within the given entries; folds are fixed by world id (sorted, round robin)."""
+                    outcomes: bool = False, fold_of: Callable[[str], int] | None = None) -> dict[str, Any]:
+    """K-fold cross-validation within the given entries; folds are fixed by world id: ``fold_of(world_id)``,
+    by default round robin over the sorted world ids. ``sentence_accuracy`` is the mean over folds,
+    ``pooled_*`` count every held-out sentence (monologue) once."""
     from .infer import DEFAULT_BEAM
     from .train import train
-    worlds = sorted({e.world_id for e in entries})
-    fold_of = {w: i % folds for i, w in enumerate(worlds)}
-    scores = []
+    if fold_of is None:
+        order = {w: i % folds for i, w in enumerate(sorted({e.world_id for e in entries}))}
+        fold_of = order.__getitem__
+    scores, right, right_mono = [], 0.0, 0.0
     for k in range(folds):
-        tr = [e for e in entries if fold_of[e.world_id] != k]
-        te = [e for e in entries if fold_of[e.world_id] == k]
+        tr = [e for e in entries if fold_of(e.world_id) != k]
+        te = [e for e in entries if fold_of(e.world_id) == k]
+        t0 = time.perf_counter()
         model = train(tr)
+        train_s = time.perf_counter() - t0
         rep = evaluate_entries(Grounder(model, beam or DEFAULT_BEAM, mode), te, outcomes=outcomes,
                                spacy_segmentation=False)
-        scores.append({"fold": k, "train": len(tr), "test": len(te),
+        right += rep.sentences * rep.sentence_accuracy
+        right_mono += len(te) * rep.monologue_accuracy
+        scores.append({"fold": k, "train": len(tr), "test": len(te), "sentences": rep.sentences,
                        "sentence_accuracy": round(rep.sentence_accuracy, 4),
-                       "monologue_accuracy": round(rep.monologue_accuracy, 4)})
+                       "monologue_accuracy": round(rep.monologue_accuracy, 4), "train_s": round(train_s, 1)})
     mean = sum(s["sentence_accuracy"] for s in scores) / len(scores)
-    return {"folds": scores, "sentence_accuracy": round(mean, 4)}
+    return {"folds": scores, "sentence_accuracy": round(mean, 4),
+            "pooled_sentence_accuracy": right / max(1, sum(s["sentences"] for s in scores)),
+            "pooled_monologue_accuracy": right_mono / max(1, sum(s["test"] for s in scores))}
 
 
 def learning_curve(train_entries: Sequence, test_entries: Sequence, path: str, beam: int | None = None,

@@ -472,6 +472,22 @@ def test_train_fits_a_small_corpus_and_the_model_file_round_trips(tmp_path):
     assert rep.sentence_accuracy >= 0.7
 
 
+def test_fold_evaluation_holds_each_world_out_once_by_the_given_folds():
+    """``fold_evaluation`` (``eval --folds``, ``bench/grounder.py --only cv``): every entry is scored once, in
+    the fold its world is given, and the pooled accuracy counts every held-out sentence once."""
+    from corpora.format import load_corpus
+    from lang2ltl.evaluate import fold_evaluation
+    entries = sorted((e for e in load_corpus() if e.world_id in ("sort-01", "sort-02")), key=lambda e: e.id)[:8]
+    res = fold_evaluation(entries, 2, fold_of=lambda w: 0 if w == "sort-01" else 1)
+    folds = res["folds"]
+    assert [f["test"] for f in folds] == [sum(e.world_id == w for e in entries) for w in ("sort-01", "sort-02")]
+    assert [f["train"] for f in folds] == [folds[1]["test"], folds[0]["test"]]
+    assert sum(f["sentences"] for f in folds) == sum(len(e.sentences) for e in entries)
+    pooled = sum(f["sentences"] * f["sentence_accuracy"] for f in folds) / sum(f["sentences"] for f in folds)
+    assert abs(res["pooled_sentence_accuracy"] - pooled) < 1e-3
+    assert 0.0 <= res["pooled_monologue_accuracy"] <= 1.0
+
+
 def test_the_first_pass_belief_in_an_instruction_moves_the_roots_count_off_nothing():
     from lang2ltl.infer import with_instruction_belief
     words = np.log(np.array([0.8, 0.15, 0.04, 0.01]))   # the words alone: probably "nothing to do"
