@@ -18,7 +18,8 @@ from lang2ltl.default_model import load_model
 from lang2ltl.discourse import Context
 from lang2ltl.features import phrase_views
 from lang2ltl.infer import (Grounder, Hyp, SentenceResult, _child_combos, _later_siblings, _ranked_logits, _sources,
-                            kbest_assignments, local_sources, needs_local, sibling_sources, with_instruction_belief)
+                            kbest_assignments, local_sources, needs_local, root_kbest, sibling_sources,
+                            with_instruction_belief)
 from lang2ltl.parse import Parser
 
 
@@ -73,7 +74,12 @@ class ReferenceGrounder(Grounder):
                                       rank, local=loc, siblings=sib).generate()
                     logits = _ranked_logits(ranked, rank_of, cands)
                     best = []
-                    for lp, chosen in kbest_assignments(logits, self.beam, log_count):
+                    if p.parent is None:  # a root keeps only well-formed goals (part of the search, not a speed-up)
+                        lc = None if log_count is None else [float(x) for x in log_count]
+                        assignments = root_kbest(np.asarray(logits, dtype=float).tolist(), self.beam, lc, cands)
+                    else:
+                        assignments = kbest_assignments(logits, self.beam, log_count)
+                    for lp, chosen in assignments:
                         syms = frozenset(cands[i].symbol for i in chosen)
                         probs = tuple((cands[i].symbol, float(1 / (1 + math.exp(-logits[i]))))
                                       for i in sorted(chosen))
