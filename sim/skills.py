@@ -304,6 +304,8 @@ def pick(ctx: SkillContext, arm: str, cube: str, cfg: SkillConfig) -> Steps:
         finger_pairs = [(f, g) for f in ctx.index.arms[arm].geom_ids for g in ctx.index.cube_geoms[cube]]
         yaws = grasp_yaws(ctx.cube_yaw(cube), NOMINAL_YAW[arm])
         app, failure, detail = _approach(ctx, arm, p_grasp, yaws, out, None, finger_pairs, [])
+        if app is None and failure == "target_blocked":
+            app = _off_centre_approach(ctx, arm, cube, p_grasp, yaws, out, finger_pairs)
         if app is None:
             return out.fail(failure, f"grasp of {cube}: {detail}")
         ctx.command(arm, gripper=OPEN)
@@ -340,6 +342,33 @@ def pick(ctx: SkillContext, arm: str, cube: str, cfg: SkillConfig) -> Steps:
         return out.fail("grasp_lost", f"{cube} slipped out while lifting")
     out.detail = f"picked {cube}" + (" (weld fallback)" if out.weld else "")
     return out
+
+
+#: Shifts of the grasp centre along the closing axis [m] tried when a finger cannot get down beside a cube
+#: (a cube against a bin wall or in its corner leaves 2 cm, and an open finger needs more).
+OFF_CENTRE_SHIFTS = (0.010, 0.015)
+
+
+def _off_centre_approach(ctx: SkillContext, arm: str, cube: str, p_grasp: np.ndarray, yaws: list[float],
+                         out: Outcome, finger_pairs: list[tuple[int, int]]) -> Approach | None:
+    """A grasp whose centre is shifted along the closing axis, away from what blocked a centred one: the far
+    finger touches first and slides the cube toward the near one, which has come down in the narrow gap. A
+    cube in a bin is shifted toward the bin's centre first."""
+    toward = None
+    cx, cy = ctx.cube_world(cube)[:2]   # the CONTRACTS frame shares x and y with MuJoCo's
+    for b in ctx.world.objects:
+        if b.type == "bin" and abs(cx - b.position[0]) < b.size / 2 and abs(cy - b.position[1]) < b.size / 2:
+            toward = np.array([b.position[0] - cx, b.position[1] - cy])
+    for shift in OFF_CENTRE_SHIFTS:
+        for yaw in yaws:
+            axis = np.array([math.cos(yaw), math.sin(yaw)])
+            signs = (1.0, -1.0) if toward is None or float(axis @ toward) >= 0 else (-1.0, 1.0)
+            for sign in signs:
+                p = p_grasp + np.array([*(sign * shift * axis), 0.0])
+                app, _, _ = _approach(ctx, arm, p, [yaw], out, None, finger_pairs, [])
+                if app is not None:
+                    return app
+    return None
 
 
 def _near_grip(ctx: SkillContext, arm: str, cube: str) -> bool:
