@@ -345,7 +345,7 @@ def pick(ctx: SkillContext, arm: str, cube: str, cfg: SkillConfig) -> Steps:
 
 
 #: Shifts of the grasp centre along the closing axis [m] tried when a finger cannot get down beside a cube
-#: (a cube against a bin wall or in its corner leaves 2 cm, and an open finger needs more).
+#: (a cube near a bin wall or in its corner leaves a centimetre or two, and an open finger needs more).
 OFF_CENTRE_SHIFTS = (0.010, 0.015)
 
 
@@ -353,7 +353,9 @@ def _off_centre_approach(ctx: SkillContext, arm: str, cube: str, p_grasp: np.nda
                          out: Outcome, finger_pairs: list[tuple[int, int]]) -> Approach | None:
     """A grasp whose centre is shifted along the closing axis, away from what blocked a centred one: the far
     finger touches first and slides the cube toward the near one, which has come down in the narrow gap. A
-    cube in a bin is shifted toward the bin's centre first."""
+    cube in a bin is shifted toward the bin's centre first. As in a centred descent the fingers may brush the
+    cube. Whether the grasp then holds is physics, checked by the pads as always: it does for a cube 4 cm off
+    a bin's centre along both axes (about half the time nearer a corner, where the pick ends grasp_failed)."""
     toward = None
     cx, cy = ctx.cube_world(cube)[:2]   # the CONTRACTS frame shares x and y with MuJoCo's
     for b in ctx.world.objects:
