@@ -354,8 +354,8 @@ def _off_centre_approach(ctx: SkillContext, arm: str, cube: str, p_grasp: np.nda
     """A grasp whose centre is shifted along the closing axis, away from what blocked a centred one: the far
     finger touches first and slides the cube toward the near one, which has come down in the narrow gap. A
     cube in a bin is shifted toward the bin's centre first. As in a centred descent the fingers may brush the
-    cube. Whether the grasp then holds is physics, checked by the pads as always: it does for a cube 4 cm off
-    a bin's centre along both axes (about half the time nearer a corner, where the pick ends grasp_failed)."""
+    cube. Whether the grasp then holds is physics, checked by the pads as always (README, known limitations:
+    near a bin's corner it often does not)."""
     toward = None
     cx, cy = ctx.cube_world(cube)[:2]   # the CONTRACTS frame shares x and y with MuJoCo's
     for b in ctx.world.objects:
