@@ -455,6 +455,33 @@ def _repair_courtesy_heads(doc) -> None:
         tok.dep_, tok.pos_, tok.tag_ = "intj", "INTJ", "UH"
 
 
+def _imperative(tok) -> bool:
+    """A verb with no subject of its own."""
+    return tok.pos_ == "VERB" and not any(g.dep_ in ("nsubj", "nsubjpass", "expl") for g in tok.children)
+
+
+def _said_by_speaker(tok) -> bool:
+    """A verb whose subject is "I": "I mean", "I guess" comment on what is said, they command nothing."""
+    return any(g.dep_ == "nsubj" and g.lower_ == "i" for g in tok.children)
+
+
+def _repair_interjection_heads(doc) -> None:
+    """Re-attach an interjection that spaCy made the head of the command after it ("Oh, and put the yellow
+    one in the red bin", "Hmm, and don't touch the red ones"): the first verb under it with no subject of its
+    own, an imperative, takes its place in the tree, and the interjection becomes that verb's ``intj``, as in
+    "Oh, put ...". A verb with a subject ("no no, the left one, I mean") stays where it is."""
+    for tok in doc:
+        if tok.head.i != tok.i or tok.pos_ != "INTJ":
+            continue
+        verbs = [c for c in tok.children if c.i > tok.i and _imperative(c)]
+        if not verbs:
+            continue
+        new = verbs[0]
+        _promote(doc, tok, new)
+        tok.head = new
+        tok.dep_ = "intj"
+
+
 def _convert(index: int, text: str | None, start: int, end: int, doc, parse_ms: float,
              offsets: tuple[list[int], list[int], str] | None = None) -> Sentence:
     """The phrase tree of one parsed sentence. ``offsets`` (for :meth:`Parser.reparse`) maps the parsed
@@ -471,9 +498,14 @@ def _convert(index: int, text: str | None, start: int, end: int, doc, parse_ms: 
             return starts[min(t.idx, len(starts) - 1)], ends[t.idx + len(t.text)]
     _repair_courtesy_heads(doc)
     _repair_side_heads(doc)
+    _repair_interjection_heads(doc)
     tokens = tuple(Token(t.i, t.text, t.lemma_.lower() if t.lemma_ else t.lower_, t.pos_, t.tag_, t.dep_,
                          t.head.i, *span(t)) for t in doc)
     roots = [t for t in doc if t.head.i == t.i and not t.is_space]
+    if len(roots) > 1 and roots[0].pos_ == "INTJ":   # "ok. hold the green one": the verb heads the fragments
+        commands = [t for t in roots[1:] if t.pos_ == "VERB" and not _said_by_speaker(t)]
+        if commands:
+            roots = [commands[0]] + [t for t in roots if t.i != commands[0].i]
     phrases: list[dict[str, Any]] = []
 
     def build(tok, parent_id: str | None, parent_dep: str | None, is_stranded: bool = False) -> str:

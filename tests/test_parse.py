@@ -172,3 +172,25 @@ def test_a_courtesy_word_heading_the_noun_phrase_before_it_becomes_the_sentences
     assert intj.parent == sent.root.id and at not in intj.tokens
     assert parser.parse("Pick up the red block, please.").sentences[0].bracketed() == \
         "[VP Pick [PRT up] [NP the red block] , [INTJ please] .]"
+
+
+@pytest.mark.parametrize("text, verb", [
+    ("Hmm, and don't touch any of the red ones.", "touch"),     # spaCy: "Hmm" the root, the command its conj
+    ("Oh, and put the yellow one in the red bin first.", "put"),
+    ("ok. hold the green one until the blue one is in the right bin.", "hold"),   # two fragments
+    ("okay. the red one goes in the bin", "goes"),
+])
+def test_an_interjection_before_a_command_becomes_the_commands_interjection(parser, text, verb):
+    """spaCy's small model heads "Oh, and put ..." by "Oh": the root would own the interjection's words and
+    the command would be a phrase under it. The command's verb takes the root; "Oh" is its interjection."""
+    sent = parser.parse(text, [(0, len(text))]).sentences[0]
+    _check_tree(sent)
+    assert sent.tokens[sent.root.head].text == verb and sent.root.type == "VP"
+    assert [p.type for p in sent.children(sent.root)][0] == "INTJ"
+
+
+def test_an_interjection_over_a_clause_with_its_own_subject_stays(parser):
+    """"no no sorry the left one i mean" is a correction said around "I mean", not a command "mean"."""
+    text = "no no sorry the left one i mean"
+    sent = parser.parse(text, [(0, len(text))]).sentences[0]
+    assert sent.root.type == "INTJ"
