@@ -482,6 +482,22 @@ def _repair_interjection_heads(doc) -> None:
         tok.dep_ = "intj"
 
 
+def _repair_degree_modifiers(doc) -> None:
+    """Re-attach a comparative or superlative that spaCy hung on the verb right after the verb's object
+    ("pick up [the green cube] [closest to the yellow one]", "closest" an adverb of "pick") to that object, as
+    the modifier it is: the cube is the one closest to the yellow one, not the place it goes."""
+    for tok in doc:
+        if tok.tag_ not in ("JJS", "JJR") or tok.dep_ not in ("advmod", "acomp", "oprd", "dep", "npadvmod"):
+            continue
+        verb = tok.head
+        if verb.i == tok.i or verb.pos_ != "VERB" or not any(c.dep_ == "prep" for c in tok.children):
+            continue
+        objs = [c for c in verb.children if c.dep_ == "dobj" and c.i < tok.i and c.right_edge.i == tok.i - 1]
+        if objs:
+            tok.head = objs[0]
+            tok.dep_ = "amod"
+
+
 def _convert(index: int, text: str | None, start: int, end: int, doc, parse_ms: float,
              offsets: tuple[list[int], list[int], str] | None = None) -> Sentence:
     """The phrase tree of one parsed sentence. ``offsets`` (for :meth:`Parser.reparse`) maps the parsed
@@ -499,6 +515,7 @@ def _convert(index: int, text: str | None, start: int, end: int, doc, parse_ms: 
     _repair_courtesy_heads(doc)
     _repair_side_heads(doc)
     _repair_interjection_heads(doc)
+    _repair_degree_modifiers(doc)
     tokens = tuple(Token(t.i, t.text, t.lemma_.lower() if t.lemma_ else t.lower_, t.pos_, t.tag_, t.dep_,
                          t.head.i, *span(t)) for t in doc)
     roots = [t for t in doc if t.head.i == t.i and not t.is_space]

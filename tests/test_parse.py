@@ -194,3 +194,17 @@ def test_an_interjection_over_a_clause_with_its_own_subject_stays(parser):
     text = "no no sorry the left one i mean"
     sent = parser.parse(text, [(0, len(text))]).sentences[0]
     assert sent.root.type == "INTJ"
+
+
+@pytest.mark.parametrize("text, obj", [
+    ("hey robot, pick up the blue cube closest to the left bin", "the blue cube closest to the left bin"),
+    ("Put the yellow cube closest to the green one into the right bin.", "the yellow cube closest to the green one"),
+    ("put the red one closer to u on top of the other red", "the red one closer to u"),
+])
+def test_a_degree_modifier_after_the_object_modifies_the_object(parser, text, obj):
+    """spaCy's small model makes "closest" in "pick up the blue cube closest to the left bin" an adverb of the
+    verb, which reads the bin as where the cube goes; it is the object's modifier."""
+    sent = parser.parse(text, [(0, len(text))]).sentences[0]
+    _check_tree(sent)
+    np_ = next(p for p in sent.children(sent.root) if p.type == "NP" and sent.phrase_text(p, text) == obj)
+    assert [c.type for c in sent.children(np_)] == ["ADJP"]
