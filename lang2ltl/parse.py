@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 from typing import Any, Iterable, Sequence
 
 from .errors import BadInput
+from .world import COLOURS
 
 logger = logging.getLogger(__name__)
 
@@ -482,6 +483,15 @@ def _repair_interjection_heads(doc) -> None:
         tok.dep_ = "intj"
 
 
+def _repair_colour_verbs(doc) -> None:
+    """A colour word spaCy's small model read as a verb in a terse command ("green off the blue first", "then
+    blue on it") names a cube: it is tagged a noun, so the sentence is a fragment about that cube rather than
+    a command whose verb is "green"."""
+    for tok in doc:
+        if tok.pos_ == "VERB" and tok.lower_ in COLOURS:
+            tok.pos_, tok.tag_, tok.lemma_ = "NOUN", "NN", tok.lower_
+
+
 def _repair_degree_modifiers(doc) -> None:
     """Re-attach a comparative or superlative that spaCy hung on the verb right after the verb's object
     ("pick up [the green cube] [closest to the yellow one]", "closest" an adverb of "pick") to that object, as
@@ -514,6 +524,7 @@ def _convert(index: int, text: str | None, start: int, end: int, doc, parse_ms: 
             return starts[min(t.idx, len(starts) - 1)], ends[t.idx + len(t.text)]
     _repair_courtesy_heads(doc)
     _repair_side_heads(doc)
+    _repair_colour_verbs(doc)
     _repair_interjection_heads(doc)
     _repair_degree_modifiers(doc)
     tokens = tuple(Token(t.i, t.text, t.lemma_.lower() if t.lemma_ else t.lower_, t.pos_, t.tag_, t.dep_,

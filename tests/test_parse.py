@@ -208,3 +208,17 @@ def test_a_degree_modifier_after_the_object_modifies_the_object(parser, text, ob
     _check_tree(sent)
     np_ = next(p for p in sent.children(sent.root) if p.type == "NP" and sent.phrase_text(p, text) == obj)
     assert [c.type for c in sent.children(np_)] == ["ADJP"]
+
+
+@pytest.mark.parametrize("text, colour", [
+    ("green off the blue first", "green"),
+    ("then blue on it", "blue"),
+    ("Left hand: blue into the bin.", "blue"),
+])
+def test_a_colour_word_read_as_a_verb_names_a_cube(parser, text, colour):
+    """spaCy's small model reads the colour that opens a terse command as its verb; it is a noun, and the
+    sentence a fragment about that cube (grounded as the placement it describes)."""
+    sent = parser.parse(text, [(0, len(text))]).sentences[0]
+    _check_tree(sent)
+    tok = next(t for t in sent.tokens if t.lower == colour)
+    assert tok.pos == "NOUN" and not any(t.pos == "VERB" for t in sent.tokens)
