@@ -492,6 +492,21 @@ def _repair_colour_verbs(doc) -> None:
             tok.pos_, tok.tag_, tok.lemma_ = "NOUN", "NN", tok.lower_
 
 
+def _repair_sort_adverbs(doc) -> None:
+    """"Sort all of them by colour": spaCy's small model reads "sort" as the adverb of "sort of" and hangs the
+    command on its object. Not followed by "of", it is the verb: it takes its head's place when that head
+    is no verb, and the head becomes its object."""
+    for tok in doc:
+        if tok.lower_ != "sort" or tok.pos_ != "ADV" or (tok.i + 1 < len(doc) and doc[tok.i + 1].lower_ == "of"):
+            continue
+        tok.pos_, tok.tag_, tok.lemma_ = "VERB", "VB", "sort"
+        head = tok.head
+        if head.i != tok.i and head.pos_ not in ("VERB", "AUX") and tok.dep_ == "advmod":
+            _promote(doc, head, tok)
+            head.head = tok
+            head.dep_ = "dobj" if head.pos_ in ("NOUN", "PROPN", "PRON", "DET", "NUM") else "dep"
+
+
 def _repair_degree_modifiers(doc) -> None:
     """Re-attach a comparative or superlative that spaCy hung on the verb right after the verb's object
     ("pick up [the green cube] [closest to the yellow one]", "closest" an adverb of "pick") to that object, as
@@ -525,6 +540,7 @@ def _convert(index: int, text: str | None, start: int, end: int, doc, parse_ms: 
     _repair_courtesy_heads(doc)
     _repair_side_heads(doc)
     _repair_colour_verbs(doc)
+    _repair_sort_adverbs(doc)
     _repair_interjection_heads(doc)
     _repair_degree_modifiers(doc)
     tokens = tuple(Token(t.i, t.text, t.lemma_.lower() if t.lemma_ else t.lower_, t.pos_, t.tag_, t.dep_,

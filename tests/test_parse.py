@@ -222,3 +222,15 @@ def test_a_colour_word_read_as_a_verb_names_a_cube(parser, text, colour):
     _check_tree(sent)
     tok = next(t for t in sent.tokens if t.lower == colour)
     assert tok.pos == "NOUN" and not any(t.pos == "VERB" for t in sent.tokens)
+
+
+@pytest.mark.parametrize("text", ["Sort all of them by colour please.", "Right, sort this lot out, chop chop."])
+def test_sort_not_followed_by_of_is_the_verb(parser, text):
+    """spaCy's small model reads "sort" as the adverb of "sort of" and the command as its object's phrase."""
+    sent = parser.parse(text, [(0, len(text))]).sentences[0]
+    _check_tree(sent)
+    sort = next(t for t in sent.tokens if t.lower == "sort")
+    assert sort.pos == "VERB"
+    assert any(p.type == "VP" and p.head == sort.i for p in sent.phrases)
+    other = parser.parse("it is sort of red", [(0, 17)]).sentences[0]
+    assert next(t for t in other.tokens if t.lower == "sort").pos == "ADV"
