@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Sequence
 
 from lang2ltl.errors import BadInput
 from lang2ltl.world import ARMS, TABLE, World, WorldObject
@@ -148,7 +148,8 @@ def resting_z(world: World, cube: WorldObject) -> float | None:
     return support.position[2] + support.size / 2 + cube.size / 2
 
 
-def _inside_footprint(p: tuple[float, float, float], b: WorldObject, shrink: float = 0.0) -> bool:
+def inside_footprint(p: Sequence[float], b: WorldObject, shrink: float = 0.0) -> bool:
+    """Whether point ``p``'s x and y lie within ``b``'s square footprint, shrunk by ``shrink`` on each side."""
     half = b.size / 2 - shrink
     return abs(p[0] - b.position[0]) < half and abs(p[1] - b.position[1]) < half
 
@@ -201,11 +202,11 @@ def validate_geometry(world: World, source: str = "<world>") -> None:
                 if off > support.size / 2:
                     raise NotResting(f"{where(c)}: centre is {off * 100:.1f} cm off the centre of '{support.id}', "
                                      f"so it cannot rest on it")
-            elif not _inside_footprint(c.position, support, shrink=BIN_FLOOR_THICKNESS + c.size / 2 - 1e-9):
+            elif not inside_footprint(c.position, support, shrink=BIN_FLOOR_THICKNESS + c.size / 2 - 1e-9):
                 raise NotResting(f"{where(c)}: said to be in bin '{support.id}' but lies outside its walls")
         elif c.arrives_at_ms is None or c.on == TABLE:
             for b in bins:
-                if _inside_footprint(c.position, b, shrink=-c.size / 2):
+                if inside_footprint(c.position, b, shrink=-c.size / 2):
                     raise Overlap(f"{where(c)}: a table cube at ({c.position[0]:.3f}, {c.position[1]:.3f}) "
                                   f"overlaps bin '{b.id}'")
         if not arms_reaching(c.position):

@@ -50,7 +50,7 @@ from lang2ltl.actions import Action
 from lang2ltl.world import ARMS
 
 from .context import CLOSE, NOMINAL, NOMINAL_YAW, OPEN, SkillContext
-from .geometry import REACH, can_reach
+from .geometry import REACH, can_reach, inside_footprint
 from .ik import IkResult, grasp_yaws
 from .layout import default_table_position
 from .planning import HeldCube, straight_segment, time_parameterize
@@ -357,10 +357,10 @@ def _off_centre_approach(ctx: SkillContext, arm: str, cube: str, p_grasp: np.nda
     cube. Whether the grasp then holds is physics, checked by the pads as always (README, known limitations:
     near a bin's corner it often does not)."""
     toward = None
-    cx, cy = ctx.cube_world(cube)[:2]   # the CONTRACTS frame shares x and y with MuJoCo's
+    c = ctx.cube_world(cube)   # the CONTRACTS frame shares x and y with MuJoCo's
     for b in ctx.world.objects:
-        if b.type == "bin" and abs(cx - b.position[0]) < b.size / 2 and abs(cy - b.position[1]) < b.size / 2:
-            toward = np.array([b.position[0] - cx, b.position[1] - cy])
+        if b.is_bin and inside_footprint(c, b):
+            toward = np.array([b.position[0] - c[0], b.position[1] - c[1]])
     for shift in OFF_CENTRE_SHIFTS:
         for yaw in yaws:
             axis = np.array([math.cos(yaw), math.sin(yaw)])
