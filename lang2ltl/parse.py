@@ -507,6 +507,32 @@ def _repair_sort_adverbs(doc) -> None:
             head.dep_ = "dobj" if head.pos_ in ("NOUN", "PROPN", "PRON", "DET", "NUM") else "dep"
 
 
+#: Prepositions that say where a cube goes ("in the left bin", "onto the red one", "to the right bin").
+_DESTINATION_PREPS = frozenset({"in", "into", "on", "onto", "to", "inside", "atop"})
+
+
+def _repair_gapped_conjuncts(doc) -> None:
+    """Re-attach to the verb a conjunct that spaCy hung inside the destination of the clause before it:
+    "move the red cube to [the right bin and [the blue cube to the left bin]]" is two instructions with the
+    second verb left out (gapping), not a bin that is also a blue cube. The conjunct is recognised by its
+    own destination preposition; it and its "and" become the verb's."""
+    for tok in doc:
+        first = tok.head
+        if tok.dep_ != "conj" or first.dep_ != "pobj" or first.i >= tok.i:
+            continue
+        if not any(c.dep_ == "prep" and c.lower_ in _DESTINATION_PREPS and c.i > tok.i for c in tok.children):
+            continue
+        verb, steps = first.head, 0
+        while verb.pos_ not in ("VERB", "AUX") and verb.dep_ in ("prep", "pobj") and steps < 4:
+            verb, steps = verb.head, steps + 1
+        if verb.pos_ not in ("VERB", "AUX") or verb.i >= first.i:
+            continue
+        for c in list(first.children):
+            if c.dep_ == "cc" and first.i < c.i < tok.i:
+                c.head = verb
+        tok.head = verb
+
+
 def _repair_degree_modifiers(doc) -> None:
     """Re-attach a comparative or superlative that spaCy hung on the verb right after the verb's object
     ("pick up [the green cube] [closest to the yellow one]", "closest" an adverb of "pick") to that object, as
@@ -543,6 +569,7 @@ def _convert(index: int, text: str | None, start: int, end: int, doc, parse_ms: 
     _repair_sort_adverbs(doc)
     _repair_interjection_heads(doc)
     _repair_degree_modifiers(doc)
+    _repair_gapped_conjuncts(doc)
     tokens = tuple(Token(t.i, t.text, t.lemma_.lower() if t.lemma_ else t.lower_, t.pos_, t.tag_, t.dep_,
                          t.head.i, *span(t)) for t in doc)
     roots = [t for t in doc if t.head.i == t.i and not t.is_space]

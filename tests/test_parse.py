@@ -234,3 +234,23 @@ def test_sort_not_followed_by_of_is_the_verb(parser, text):
     assert any(p.type == "VP" and p.head == sort.i for p in sent.phrases)
     other = parser.parse("it is sort of red", [(0, 17)]).sentences[0]
     assert next(t for t in other.tokens if t.lower == "sort").pos == "ADV"
+
+
+@pytest.mark.parametrize("text, second", [
+    ("Now move the red cube to the right bin and the blue cube to the left bin.", "the blue cube to the left bin"),
+    ("the blue goes on the green and the green on the blue", "the green on the blue"),
+])
+def test_a_gapped_conjunct_inside_a_destination_is_the_verbs(parser, text, second):
+    """spaCy's small model hangs "and the blue cube to the left bin" inside "the right bin", as if the bin were
+    also a blue cube; with its own destination it is the verb's second instruction (the verb left out)."""
+    sent = parser.parse(text, [(0, len(text))]).sentences[0]
+    _check_tree(sent)
+    conj = next(p for p in sent.phrases if sent.phrase_text(p, text) == second)
+    assert sent.tokens[sent.root.head].pos in ("VERB", "AUX") and conj.parent == sent.root.id
+    dest = next(p for p in sent.children(sent.root) if p.type == "PP")
+    assert "and" not in sent.phrase_text(dest, text)
+    # a conjunct with no destination of its own stays where spaCy put it
+    plain = "Put the red one in the left bin and the right bin."
+    s2 = parser.parse(plain, [(0, len(plain))]).sentences[0]
+    dest2 = next(p for p in s2.children(s2.root) if p.type == "PP")
+    assert s2.phrase_text(dest2, plain).endswith("and the right bin")
