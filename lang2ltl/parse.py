@@ -533,6 +533,29 @@ def _repair_gapped_conjuncts(doc) -> None:
         tok.head = verb
 
 
+#: Nouns of a side or end of the table ("on your right", "at the back"): a place a cube is, not a thing.
+_SIDE_NOUNS = frozenset({"left", "right", "side", "front", "back", "end", "corner", "middle"})
+
+
+def _repair_destinations_under_sides(doc) -> None:
+    """Re-attach a destination that spaCy hung on the side word of a relation ("put the black one on [your right
+    [into the right bin]]") to what that relation describes: the verb of a cube its object, or the conjunct
+    noun of a gapped instruction ("everything on the right into the right crate"). A side of the table holds
+    no bin: the destination is where the cube goes."""
+    for tok in doc:
+        side = tok.head
+        if tok.dep_ != "prep" or tok.lower_ not in _DESTINATION_PREPS or side.lower_ not in _SIDE_NOUNS \
+                or side.dep_ != "pobj" or side.i >= tok.i:
+            continue
+        described = side.head.head
+        if described.i == side.head.i or described.i > tok.i:
+            continue
+        if described.pos_ in ("NOUN", "PROPN", "PRON", "NUM") and described.dep_ in ("dobj", "nsubj", "nsubjpass") \
+                and described.head.pos_ in ("VERB", "AUX") and described.head.i < tok.i:
+            described = described.head
+        tok.head = described
+
+
 def _repair_degree_modifiers(doc) -> None:
     """Re-attach a comparative or superlative that spaCy hung on the verb right after the verb's object
     ("pick up [the green cube] [closest to the yellow one]", "closest" an adverb of "pick") to that object, as
@@ -570,6 +593,7 @@ def _convert(index: int, text: str | None, start: int, end: int, doc, parse_ms: 
     _repair_interjection_heads(doc)
     _repair_degree_modifiers(doc)
     _repair_gapped_conjuncts(doc)
+    _repair_destinations_under_sides(doc)
     tokens = tuple(Token(t.i, t.text, t.lemma_.lower() if t.lemma_ else t.lower_, t.pos_, t.tag_, t.dep_,
                          t.head.i, *span(t)) for t in doc)
     roots = [t for t in doc if t.head.i == t.i and not t.is_space]

@@ -254,3 +254,22 @@ def test_a_gapped_conjunct_inside_a_destination_is_the_verbs(parser, text, secon
     s2 = parser.parse(plain, [(0, len(plain))]).sentences[0]
     dest2 = next(p for p in s2.children(s2.root) if p.type == "PP")
     assert s2.phrase_text(dest2, plain).endswith("and the right bin")
+
+
+@pytest.mark.parametrize("text, dest, holder", [
+    ("First of all, put the black one on your right into the right bin.", "into the right bin", "root"),
+    ("Everything on the left into the left crate, everything on the right into the right crate.",
+     "into the right crate", "everything on the right into the right crate"),
+])
+def test_a_destination_hung_on_a_side_word_belongs_to_what_the_side_describes(parser, text, dest, holder):
+    """spaCy's small model hangs "into the right bin" on "your right", as if the side of the table held a
+    bin; the destination is where the cube goes: the verb's, or the gapped conjunct's."""
+    sent = parser.parse(text, [(0, len(text))]).sentences[0]
+    _check_tree(sent)
+    pp = next(p for p in sent.phrases if sent.phrase_text(p, text) == dest)
+    parent = sent.root if holder == "root" else next(p for p in sent.phrases if sent.phrase_text(p, text) == holder)
+    assert pp.parent == parent.id
+    # a relation on a side word is left alone ("the one at the back of the table")
+    other = "Put the one at the back of the table in the bin."
+    s2 = parser.parse(other, [(0, len(other))]).sentences[0]
+    assert any(s2.phrase_text(p, other) == "at the back of the table" for p in s2.phrases)
