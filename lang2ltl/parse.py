@@ -501,7 +501,7 @@ def _repair_sort_adverbs(doc) -> None:
             continue
         tok.pos_, tok.tag_, tok.lemma_ = "VERB", "VB", "sort"
         head = tok.head
-        if head.i != tok.i and head.pos_ not in ("VERB", "AUX") and tok.dep_ == "advmod":
+        if head.i != tok.i and head.pos_ not in _VERBAL_POS and tok.dep_ == "advmod":
             _promote(doc, head, tok)
             head.head = tok
             head.dep_ = "dobj" if head.pos_ in ("NOUN", "PROPN", "PRON", "DET", "NUM") else "dep"
@@ -523,9 +523,9 @@ def _repair_gapped_conjuncts(doc) -> None:
         if not any(c.dep_ == "prep" and c.lower_ in _DESTINATION_PREPS and c.i > tok.i for c in tok.children):
             continue
         verb, steps = first.head, 0
-        while verb.pos_ not in ("VERB", "AUX") and verb.dep_ in ("prep", "pobj") and steps < 4:
+        while verb.pos_ not in _VERBAL_POS and verb.dep_ in ("prep", "pobj") and steps < 4:
             verb, steps = verb.head, steps + 1
-        if verb.pos_ not in ("VERB", "AUX") or verb.i >= first.i:
+        if verb.pos_ not in _VERBAL_POS or verb.i >= first.i:
             continue
         for c in list(first.children):
             if c.dep_ == "cc" and first.i < c.i < tok.i:
@@ -534,7 +534,7 @@ def _repair_gapped_conjuncts(doc) -> None:
 
 
 #: Nouns of a side or end of the table ("on your right", "at the back"): a place a cube is, not a thing.
-_SIDE_NOUNS = frozenset({"left", "right", "side", "front", "back", "end", "corner", "middle"})
+_SIDE_NOUNS = _SIDE_WORDS | {"side", "front", "back", "end", "corner", "middle"}
 
 
 def _repair_destinations_under_sides(doc) -> None:
@@ -550,8 +550,8 @@ def _repair_destinations_under_sides(doc) -> None:
         described = side.head.head
         if described.i == side.head.i or described.i > tok.i:
             continue
-        if described.pos_ in ("NOUN", "PROPN", "PRON", "NUM") and described.dep_ in ("dobj", "nsubj", "nsubjpass") \
-                and described.head.pos_ in ("VERB", "AUX") and described.head.i < tok.i:
+        if described.pos_ in _NOMINAL_POS and described.dep_ in ("dobj", "nsubj", "nsubjpass") \
+                and described.head.pos_ in _VERBAL_POS and described.head.i < tok.i:
             described = described.head
         tok.head = described
 
